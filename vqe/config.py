@@ -1,0 +1,209 @@
+"""Typed configuration schemas (Hydra structured configs) and their range checks.
+
+Every value the thesis states, and every value ``../shared/SPEC.md`` pins, is a field here with
+that value as its default. YAML files under ``conf/`` select and override them; the schemas are
+registered in Hydra's ConfigStore so that an unknown key or a wrong type fails at composition.
+Ranges (epsilon in [0, 1], ...) are checked by :func:`validate`, which raises
+:class:`ConfigError` with a one-line message naming the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+WORLDS = ("model1", "model2", "baitworld")
+STORES = ("lattice", "qblock", "vqe", "radius", "addition", "integration")
+POLICIES = ("egreedy", "softmax", "roulette")
+ARRANGEMENTS = ("lattice", "random")
+
+
+class ConfigError(ValueError):
+    """A user-fixable configuration mistake; ``str(err)`` is one line naming the key."""
+
+
+@dataclass
+class EnvConfig:
+    """The world (SPEC section 3). Lengths in arena units, angles in degrees (CCW, 0 = +x)."""
+
+    name: str = "model2"  # model1 | model2 | baitworld
+    arena: float = 100.0  # half-width of the square arena [-arena, arena]^2
+    step: float = 5.0  # move length per turn (thesis "velocity 5")
+    random_step: bool = False  # chapter 7: step length drawn from U[step_min, step_max) per turn
+    step_min: float = 2.0
+    step_max: float = 5.0
+    n_actions: int = 4  # Model II: N directions; Model I and the bait world: 3 (fixed)
+    action_angle: float = 0.0  # Model II: direction of action 0, degrees
+    turn_angle: float = 30.0  # Model I: rotation of actions 1 (right) and 2 (left), degrees
+    reward_radius: float = 5.0  # Model II: radius of the reward disc at the origin
+    bait_half: float = 5.0  # Model I / bait world: half-width of each square reward area
+    n_baits: int = 1  # bait world: k bait areas -> 2k dimensions (k = 1..20)
+    moving: bool = False  # Model I (chapter 6, Exp-2): reward area moves on a circle
+    moving_radius: float = 50.0  # radius of that circle
+    moving_period: int = 10000  # turns per revolution
+    goal_reward: float = 1.0
+    wall_reward: float = -1.0
+    terminal: bool = False  # treat entry into a reward area as terminal (no bootstrap)
+
+
+@dataclass
+class AdaptConfig:
+    """Addition (chapter 6) and integration (chapter 7) parameters (SPEC section 5)."""
+
+    temp_n: int = 10  # temporary lattice n x n on which learning starts (pinned)
+    stv_batch: int = 1000  # STVs collected before each grouping
+    blocks: int = 30  # Model II block counting: blocks per side
+    ratio: float = 0.8  # minimum-distance ratio (thesis Table 6.2: 0.5 / 0.5 / 1.0 / 0.5-1.2)
+    target: int = 196  # addition stops at this many VQEs (14x14; Model I: 169)
+    lbg_threshold: float = 0.1  # LBG: stop when relative QV movement is below this
+    lbg_max_iter: int = 100
+    magnification: float = 3.0  # thesis Table 6.2 "magnification rate of new points"
+    merge_target: int = 169  # integration merges down to this many VQEs
+    merge_min_added: int = 300  # integration starts once this many VQEs were added
+    merge_stable_turns: int = 10000  # greedy action unchanged for this many turns
+    merge_every: int = 10000  # turns between integration rounds (pinned)
+
+
+@dataclass
+class StoreConfig:
+    """The value store (SPEC section 4): how an observation becomes a Q row."""
+
+    name: str = "lattice"  # lattice | qblock | vqe | radius | addition | integration
+    n: int = 10  # lattice divisions per dimension (n^D cells); VQE lattice n x n
+    arrangement: str = "lattice"  # vqe: lattice | random (uniform random sites, n^D of them)
+    angle: float = 0.0  # vqe: lattice rotation about the space's centre, degrees
+    noise: float = 0.0  # vqe: jitter U(-noise, noise) per coordinate, in observation units
+    radius: float = 0.045  # radius store: create a site when the nearest is farther than this
+    memory_budget: int = 4 * 1024**3  # bytes a Q-Table may allocate (curse of dimensionality)
+    adapt: AdaptConfig = field(default_factory=AdaptConfig)
+
+
+@dataclass
+class LearnerConfig:
+    """Q-learning and action selection (SPEC section 2, thesis 2.4-2.5)."""
+
+    alpha: float = 0.1  # learning rate, (0, 1]
+    gamma: float = 0.9  # discount rate, [0, 1)
+    epsilon: float = 0.3  # epsilon-greedy: probability of a random action, [0, 1]
+    policy: str = "egreedy"  # egreedy | softmax | roulette
+    temperature: float = 0.1  # softmax temperature T > 0
+    q_init: float = 0.01  # initial Q values uniform in [0, q_init)
+
+
+@dataclass
+class BudgetConfig:
+    """How long a trial runs: ``episodes`` reporting windows of ``turns`` turns each."""
+
+    name: str = "thesis"  # thesis | quick
+    episodes: int = 20
+    turns: int = 100_000
+
+
+@dataclass
+class LauncherConfig:
+    """Where trials run (the sweep driver)."""
+
+    backend: str = "loky"  # loky (joblib, local cores) | dask | serial
+    n_jobs: int = -1  # joblib workers; -1 = all cores
+    address: str = ""  # dask scheduler, tcp://HOST:PORT
+    progress: bool = True
+
+
+@dataclass
+class RunConfig:
+    """One sweep point: everything a trial needs, plus where records go."""
+
+    experiment: str = "adhoc"
+    budgets: dict[str, Any] = field(default_factory=dict)  # per-budget sizes (conf/config.yaml)
+    env: EnvConfig = field(default_factory=EnvConfig)
+    store: StoreConfig = field(default_factory=StoreConfig)
+    learner: LearnerConfig = field(default_factory=LearnerConfig)
+    budget: BudgetConfig = field(default_factory=BudgetConfig)
+    trials: int = 10
+    seed: int = 0
+    results_dir: str = "results"
+    mlflow_uri: str = ""  # empty: sqlite:///<results_dir>/mlflow.db
+    launcher: LauncherConfig = field(default_factory=LauncherConfig)
+
+
+# Keys that say where or how a run executes, not what it computes: excluded from run_key.
+EXECUTION_KEYS = ("results_dir", "mlflow_uri", "launcher", "budgets")
+
+
+def _check(ok: bool, key: str, allowed: str, value: Any) -> None:
+    if not ok:
+        raise ConfigError(f"{key}={value!r} is out of range: allowed {allowed}")
+
+
+def validate(cfg: RunConfig) -> RunConfig:
+    """Check every range the schemas cannot express; raise ConfigError on the first failure."""
+    e, s, lr, b = cfg.env, cfg.store, cfg.learner, cfg.budget
+    _check(e.name in WORLDS, "env.name", " | ".join(WORLDS), e.name)
+    _check(s.name in STORES, "store.name", " | ".join(STORES), s.name)
+    _check(lr.policy in POLICIES, "learner.policy", " | ".join(POLICIES), lr.policy)
+    _check(s.arrangement in ARRANGEMENTS, "store.arrangement", " | ".join(ARRANGEMENTS),
+           s.arrangement)
+    _check(0.0 <= lr.epsilon <= 1.0, "learner.epsilon", "[0, 1]", lr.epsilon)
+    _check(0.0 < lr.alpha <= 1.0, "learner.alpha", "(0, 1]", lr.alpha)
+    _check(0.0 <= lr.gamma < 1.0, "learner.gamma", "[0, 1)", lr.gamma)
+    _check(lr.temperature > 0.0, "learner.temperature", "> 0", lr.temperature)
+    _check(lr.q_init >= 0.0, "learner.q_init", ">= 0", lr.q_init)
+    _check(s.n >= 1, "store.n", ">= 1", s.n)
+    _check(s.radius > 0.0, "store.radius", "> 0", s.radius)
+    _check(s.noise >= 0.0, "store.noise", ">= 0", s.noise)
+    _check(s.memory_budget >= 1, "store.memory_budget", ">= 1 byte", s.memory_budget)
+    _check(e.n_actions >= 2, "env.n_actions", ">= 2", e.n_actions)
+    if e.name != "model2":
+        _check(e.n_actions == 3, "env.n_actions", "3 for model1 and baitworld", e.n_actions)
+    _check(1 <= e.n_baits <= 20, "env.n_baits", "1..20", e.n_baits)
+    _check(e.arena > 0.0, "env.arena", "> 0", e.arena)
+    _check(e.step > 0.0, "env.step", "> 0", e.step)
+    _check(0.0 < e.step_min <= e.step_max, "env.step_min", "0 < step_min <= step_max", e.step_min)
+    _check(e.reward_radius > 0.0, "env.reward_radius", "> 0", e.reward_radius)
+    _check(e.bait_half > 0.0, "env.bait_half", "> 0", e.bait_half)
+    _check(e.moving_period >= 1, "env.moving_period", ">= 1", e.moving_period)
+    _check(b.turns >= 1, "budget.turns", ">= 1", b.turns)
+    _check(b.episodes >= 1, "budget.episodes", ">= 1", b.episodes)
+    _check(cfg.trials >= 1, "trials", ">= 1", cfg.trials)
+    _check(cfg.seed >= 0, "seed", ">= 0", cfg.seed)
+    a = s.adapt
+    _check(a.stv_batch >= 1, "store.adapt.stv_batch", ">= 1", a.stv_batch)
+    _check(a.blocks >= 1, "store.adapt.blocks", ">= 1", a.blocks)
+    _check(a.target >= 1, "store.adapt.target", ">= 1", a.target)
+    _check(a.temp_n >= 1, "store.adapt.temp_n", ">= 1", a.temp_n)
+    return cfg
+
+
+def from_dict(data: dict) -> RunConfig:
+    """Build a RunConfig from a plain (resolved) mapping, rejecting unknown keys by name."""
+
+    def build(cls, values: dict, prefix: str):
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        kwargs = {}
+        for key, value in values.items():
+            if key not in fields:
+                allowed = ", ".join(fields)
+                raise ConfigError(f"unknown key {prefix}{key}: allowed keys are {allowed}")
+            ftype = fields[key].type
+            sub = _DATACLASSES.get(ftype if isinstance(ftype, str) else ftype.__name__)
+            if sub is not None:
+                if not isinstance(value, dict):
+                    raise ConfigError(f"{prefix}{key} must be a mapping, got {value!r}")
+                kwargs[key] = build(sub, value, f"{prefix}{key}.")
+            else:
+                kwargs[key] = value
+        return cls(**kwargs)
+
+    return build(RunConfig, dict(data), "")
+
+
+def to_dict(cfg: RunConfig) -> dict:
+    """The plain nested mapping of a RunConfig (JSON-serialisable)."""
+    return dataclasses.asdict(cfg)
+
+
+_DATACLASSES = {
+    c.__name__: c
+    for c in (EnvConfig, AdaptConfig, StoreConfig, LearnerConfig, BudgetConfig, LauncherConfig)
+}
