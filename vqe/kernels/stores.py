@@ -1,0 +1,113 @@
+"""The value stores' arrays as the compiled loop sees them (SPEC section 4).
+
+One ``StoreArrays`` record (a NamedTuple of arrays, so one compiled loop serves every store)
+describes any store; ``kind`` picks the behaviour:
+
+- KIND_LATTICE (Q-Table, thesis 2.6): row = lattice cell index, all rows allocated up front.
+- KIND_QBLOCK (Q-Block, thesis 2.8.1): the cell's coordinates are hashed (open addressing,
+  linear probing) to a row created on first visit.
+- KIND_SITES (VQE set, thesis 3.2): row = nearest site (Euclidean; ties -> lowest index),
+  found through a candidate grid (``vqe.kernels.index``).
+- KIND_RADIUS (VQE with radius, thesis 4.3): nearest site through a linked-bucket grid; when it
+  is farther than ``radius`` a new site is created at the observation.
+
+The loop takes the fields as separate arguments (``*store``): numba pays a reference-count
+round trip for every array handed to a helper call, so the hot path calls none.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+KIND_LATTICE = 0
+KIND_QBLOCK = 1
+KIND_SITES = 2
+KIND_RADIUS = 3
+GROWING_KINDS = (KIND_QBLOCK, KIND_RADIUS)
+
+_HASH_MUL = np.uint64(0x9E3779B97F4A7C15)
+_MIX1 = np.uint64(0xBF58476D1CE4E5B9)
+_MIX2 = np.uint64(0x94D049BB133111EB)
+
+
+class StoreArrays(NamedTuple):
+    """Arrays of one value store; fields a kind does not use are empty.
+
+    count: int64[1] rows in use. q: (cap, A) Q rows. visits: (cap,) turns spent per row.
+    lo, inv_w: (D,) lattice origin and cells per observation unit; n: int64[1] divisions per dim.
+    keys: (cap, D) int16 Q-Block cell coordinates; table: (2^k,) int64 slots holding row + 1.
+    sites: (cap, D) site coordinates; origin (int8), stage (int16): per-site provenance.
+    Grid (vqe.kernels.index): glo, gh, ginv (D,) float64; gdims, gstride (D,) int64;
+    head (n_buckets,), nxt (cap,) linked buckets; cstart (n_buckets + 1,), cand: candidates.
+    params: float64[2] = (radius^2, q_init).
+    """
+
+    kind: int
+    count: np.ndarray
+    q: np.ndarray
+    visits: np.ndarray
+    lo: np.ndarray
+    inv_w: np.ndarray
+    n: np.ndarray
+    keys: np.ndarray
+    table: np.ndarray
+    sites: np.ndarray
+    origin: np.ndarray
+    stage: np.ndarray
+    glo: np.ndarray
+    gh: np.ndarray
+    ginv: np.ndarray
+    gdims: np.ndarray
+    gstride: np.ndarray
+    head: np.ndarray
+    nxt: np.ndarray
+    cstart: np.ndarray
+    cand: np.ndarray
+    params: np.ndarray
+
+
+def empty_fields(dim: int, n_actions: int) -> dict:
+    """Every StoreArrays field but kind, empty, with the dtypes all kinds share."""
+    i1 = np.zeros(0, dtype=np.int64)
+    return dict(
+        count=np.zeros(1, dtype=np.int64), q=np.zeros((0, n_actions)), visits=i1.copy(),
+        lo=np.zeros(dim), inv_w=np.zeros(dim), n=np.zeros(1, dtype=np.int64),
+        keys=np.zeros((0, dim), dtype=np.int16), table=np.zeros(1, dtype=np.int64),
+        sites=np.zeros((0, dim)), origin=np.zeros(0, dtype=np.int8),
+        stage=np.zeros(0, dtype=np.int16), glo=np.zeros(dim), gh=np.ones(dim),
+        ginv=np.ones(dim), gdims=np.ones(dim, dtype=np.int64),
+        gstride=np.ones(dim, dtype=np.int64), head=np.full(1, -1, dtype=np.int64),
+        nxt=i1.copy(), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(), params=np.zeros(2),
+    )
+
+
+@njit(cache=True, inline="always")
+def hash_step(h, c):
+    """Fold one cell coordinate into a Q-Block hash (scalars only)."""
+    h = (h ^ np.uint64(c + 1)) * _HASH_MUL
+    return h ^ (h >> np.uint64(29))
+
+
+@njit(cache=True, inline="always")
+def hash_final(h):
+    """splitmix64 finaliser of a Q-Block hash."""
+    h = (h ^ (h >> np.uint64(30))) * _MIX1
+    h = (h ^ (h >> np.uint64(27))) * _MIX2
+    return h ^ (h >> np.uint64(31))
+
+
+@njit(cache=True)
+def rehash(table, keys, count):
+    """Insert rows [0, count) (coordinates keys[row]) into an empty table."""
+    mask = np.uint64(table.shape[0] - 1)
+    for row in range(count):
+        h = np.uint64(0)
+        for d in range(keys.shape[1]):
+            h = hash_step(h, keys[row, d])
+        slot = hash_final(h) & mask
+        while table[slot] != 0:
+            slot = (slot + np.uint64(1)) & mask
+        table[slot] = row + 1

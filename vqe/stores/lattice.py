@@ -1,0 +1,48 @@
+"""The Q-Table (thesis 2.6): a dense n^D x A array allocated up front, within a memory budget.
+
+Refusing above the budget, with the memory it would need, is the curse of dimensionality the
+thesis demonstrates (2.7, 2.8: no Q-Table run above 8 dimensions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vqe.config import ConfigError
+from vqe.kernels.stores import KIND_LATTICE, StoreArrays, empty_fields
+
+
+class MemoryBudgetError(ConfigError):
+    """A Q-Table would need more memory than ``store.memory_budget`` allows (thesis 2.7)."""
+
+    def __init__(self, needed_bytes: int, budget: int, cells: int, dims: int):
+        self.needed_bytes = int(needed_bytes)
+        self.budget = int(budget)
+        super().__init__(
+            f"store=lattice needs {needed_bytes / 2**30:.3g} GiB for {cells:.3g} cells in "
+            f"{dims} dimensions, over store.memory_budget={budget} bytes "
+            f"({budget / 2**30:.3g} GiB): use store=qblock or a smaller store.n"
+        )
+
+
+def lattice_bytes(n: int, dim: int, n_actions: int) -> int:
+    """Bytes a dense n^D x A Q-Table plus its visit counts would take."""
+    cells = float(n) ** dim
+    return int(cells * (n_actions * 8 + 8))
+
+
+def lattice_store(n: int, lo, hi, n_actions: int, q_init: float,
+                  memory_budget: int) -> StoreArrays:
+    """Dense Q-Table of n^D cells; refuses (MemoryBudgetError) above memory_budget bytes."""
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    dim = lo.shape[0]
+    need = lattice_bytes(n, dim, n_actions)
+    if need > memory_budget:
+        raise MemoryBudgetError(need, memory_budget, int(float(n) ** dim), dim)
+    cells = n**dim
+    a = empty_fields(dim, n_actions)
+    a.update(count=np.array([cells], dtype=np.int64), q=np.zeros((cells, n_actions)),
+             visits=np.zeros(cells, dtype=np.int64), lo=lo.copy(), inv_w=n / (hi - lo),
+             n=np.array([n], dtype=np.int64), params=np.array([0.0, q_init]))
+    return StoreArrays(kind=KIND_LATTICE, **a)

@@ -1,0 +1,150 @@
+"""``run_trial(cfg, trial) -> TrialResult``: the one door into the compiled kernels.
+
+A trial is a pure function of its resolved configuration and its index: the seed of every
+random stream derives from ``(cfg.seed, trial)`` (``vqe.seeding``), so the same inputs give the
+same bytes in any process. Setup order (the twin, ``vqe.twin``, follows it exactly):
+
+1. setup generator (numpy): bait positions (bait world), then site jitter / random sites;
+2. kernel stream (xoshiro256**): Q values of the rows that exist from the start, row by row;
+3. the agent's start (position, and heading in Model I), drawn like a relocation;
+4. the start state's row (created if the store creates rows).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from vqe.config import RunConfig, validate
+from vqe.kernels.rng import fill_uniform
+from vqe.kernels.stores import StoreArrays
+from vqe.kernels.turns import POLICY_CODES, relocate, run_turns, set_centres
+from vqe.result import EPISODE_COLUMNS, ORIGIN_TEMPORARY, TrialResult
+from vqe.rng import splitmix64_state
+from vqe.seeding import STREAM_KERNEL, setup_rng, stream_seed, trial_seed
+from vqe.stores import (
+    grow,
+    lattice_store,
+    n_states,
+    qblock_store,
+    radius_store,
+    sites_store,
+    snapshot,
+    store_nbytes,
+)
+from vqe.stores.arrangements import arranged_sites, lattice_sites
+from vqe.worlds.spec import WorldSpec, make_world
+
+ADAPTIVE_STORES = ("addition", "integration")
+
+
+def initial_sites(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator):
+    """The sites a VQE store starts with: the arrangement, or the addition method's
+    temporary lattice (thesis 6.3.1). Returns (sites, origin code) or None for cell stores."""
+    s = cfg.store
+    if s.name == "vqe":
+        return arranged_sites(s.n, world.obs_low, world.obs_high, s.arrangement, s.angle,
+                              s.noise, setup), None
+    if s.name in ADAPTIVE_STORES:
+        return lattice_sites(s.adapt.temp_n, world.obs_low, world.obs_high), ORIGIN_TEMPORARY
+    return None
+
+
+def build_store(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator) -> StoreArrays:
+    """The configured value store, before any Q value is drawn."""
+    s = cfg.store
+    lo, hi, n_actions, q_init = world.obs_low, world.obs_high, world.n_actions, cfg.learner.q_init
+    if s.name == "lattice":
+        return lattice_store(s.n, lo, hi, n_actions, q_init, s.memory_budget)
+    if s.name == "qblock":
+        return qblock_store(s.n, lo, hi, n_actions, q_init)
+    if s.name == "radius":
+        return radius_store(s.radius, lo, hi, n_actions, q_init)
+    sites, origin = initial_sites(cfg, world, setup)
+    kwargs = {} if origin is None else {"origin": origin}
+    return sites_store(sites, n_actions, lo, hi, q_init, **kwargs)
+
+
+class TrialRunner:
+    """The mutable state of one trial between kernel calls: store, agent, random stream."""
+
+    def __init__(self, cfg: RunConfig, trial: int):
+        self.cfg = validate(cfg)
+        self.trial = trial
+        self.seed = trial_seed(cfg.seed, trial)
+        setup = setup_rng(self.seed)
+        self.world = make_world(cfg.env, setup)
+        self.store = build_store(cfg, self.world, setup)
+        self.rng = splitmix64_state(stream_seed(self.seed, STREAM_KERNEL))
+        lr = cfg.learner
+        self.lp = np.array([lr.alpha, lr.gamma, lr.epsilon, lr.temperature])
+        self.policy = POLICY_CODES[lr.policy]
+        fill_uniform(self.rng, self.store.q[: n_states(self.store)], lr.q_init)
+        self.pos = np.zeros(3)
+        self.clock = np.array([0, -1], dtype=np.int64)  # turn counter, current row (unknown)
+        centres = np.empty_like(self.world.geo)
+        set_centres(self.world.wp, self.world.geo, 0, centres)
+        relocate(self.world.kind, self.world.wp, self.rng, self.pos, centres)
+        dim = self.world.dim
+        self._no_trace = (np.zeros((0, dim)), np.zeros((0, dim)), np.zeros(0, np.int64),
+                          np.zeros(0, np.int8), np.zeros(0, np.int64))
+        self.run(0)  # looks up (and creates) the start state's row
+
+    @property
+    def row(self) -> int:
+        """The current state's row."""
+        return int(self.clock[1])
+
+    def run(self, n: int, trace=None) -> tuple[int, int]:
+        """Run n turns; returns (rewards, wall hits). trace: optional tuple of arrays
+        (obs (n, D), next_obs (n, D), action (n,) int64, event (n,) int8, row (n,) int64)."""
+        counts = np.zeros(2, dtype=np.int64)
+        w = self.world
+        done = 0
+        while done < n or self.clock[1] < 0:
+            tr = self._no_trace if trace is None else tuple(a[done:] for a in trace)
+            done += run_turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
+                              self.rng, self.pos, self.clock, counts, *tr)
+            if done < n or self.clock[1] < 0:
+                self.store = grow(self.store)
+        return int(counts[0]), int(counts[1])
+
+    def replace_store(self, store: StoreArrays) -> None:
+        """Swap in a new site set (adaptive methods); the current state is looked up again."""
+        self.store = store
+        self.clock[1] = -1
+        self.run(0)
+
+
+def empty_episodes(n: int) -> dict[str, np.ndarray]:
+    return {k: np.zeros(n, dtype=t) for k, t in EPISODE_COLUMNS.items()}
+
+
+def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
+    """Run every episode of one trial; raises MemoryBudgetError for an oversized Q-Table."""
+    runner = TrialRunner(cfg, trial)
+    episodes = empty_episodes(cfg.budget.episodes)
+    extra: dict[str, np.ndarray] = {}
+    controller = None
+    if cfg.store.name in ADAPTIVE_STORES:
+        from vqe.adapt.runner import make_controller
+
+        controller = make_controller(runner)
+    for e in range(cfg.budget.episodes):
+        start = time.perf_counter()
+        if controller is None:
+            rewards, walls = runner.run(cfg.budget.turns)
+        else:
+            rewards, walls = controller.run_episode(runner, cfg.budget.turns)
+        episodes["seconds"][e] = time.perf_counter() - start
+        episodes["episode"][e] = e
+        episodes["rewards"][e] = rewards
+        episodes["wall_hits"][e] = walls
+        episodes["n_states"][e] = n_states(runner.store)
+        episodes["store_bytes"][e] = store_nbytes(runner.store)
+    if controller is not None:
+        extra = controller.extra()
+    snap = snapshot(runner.store, runner.world.obs_low, runner.world.obs_high)
+    return TrialResult(trial=trial, seed=runner.seed, episodes=episodes, snapshot=snap,
+                       extra=extra)
