@@ -55,6 +55,7 @@ class AdaptConfig:
     stv_batch: int = 1000  # STVs collected before each grouping
     blocks: int = 30  # Model II block counting: blocks per side
     ratio: float = 0.8  # minimum-distance ratio (thesis Table 6.2: 0.5 / 0.5 / 1.0 / 0.5-1.2)
+    ratio_by_actions: dict[str, float] = field(default_factory=dict)  # {"N": ratio}, wins
     target: int = 196  # addition stops at this many VQEs (14x14; Model I: 169)
     lbg_threshold: float = 0.1  # LBG: stop when relative QV movement is below this
     lbg_max_iter: int = 100
@@ -63,6 +64,15 @@ class AdaptConfig:
     merge_min_added: int = 300  # integration starts once this many VQEs were added
     merge_stable_turns: int = 10000  # greedy action unchanged for this many turns
     merge_every: int = 10000  # turns between integration rounds (pinned)
+    # Readings of what the thesis leaves open (docs/interpretations.d/adapt.md):
+    first_scope: str = "final"  # STVs of the first stage: final (the run that entered the
+    next_scope: str = "path"  # reward area) | path (every run of the path); of the next stages
+    stv_point: str = "mid"  # point of an STV voted and averaged: mid | start | end
+    next_filter: str = "reference"  # next stages: reference (from the temporary lattice) | none
+    lbg_step: float = 1.0  # LBG: fraction of the way to the centroid per iteration, (0, 1]
+    lbg_spread: float = 0.04  # LBG: split while the worst group's RMS radius exceeds this
+    chunk: int = 1000  # turns per kernel chunk between controller calls
+    probe: int = 4096  # sampled points of the over-integration measure (fixed seed)
 
 
 @dataclass
@@ -95,9 +105,9 @@ class LearnerConfig:
 class BudgetConfig:
     """How long a trial runs: ``episodes`` reporting windows of ``turns`` turns each."""
 
-    name: str = "thesis"  # thesis | quick
     episodes: int = 20
     turns: int = 100_000
+    name: str = "thesis"  # thesis | quick
 
 
 @dataclass
@@ -107,7 +117,39 @@ class LauncherConfig:
     backend: str = "loky"  # loky (joblib, local cores) | dask | serial
     n_jobs: int = -1  # joblib workers; -1 = all cores
     address: str = ""  # dask scheduler, tcp://HOST:PORT
-    progress: bool = True
+    progress: bool = True  # tqdm bar on stderr: points done / total, turns/s, time left
+    tracking: bool = True  # log to MLflow (mlflow_uri); false: Parquet and snapshots only
+
+
+@dataclass
+class NNConfig:
+    """One point of the ch3_nn sweep: which method, on which site set, with how many queries."""
+
+    method: str = "brute"  # brute | kdtree | grid | lsh | ann
+    arrangement: str = "uniform"  # lattice | rotated | jittered | radius | uniform (vqe.nn.sites)
+    n_sites: int = 1000  # sites in the set (thesis range 10^2..10^5)
+    dims: int = 2  # dimensions of the space (thesis range 2..40)
+    queries: int = 1000  # query points timed per repeat
+    query_kind: str = "uniform"  # uniform (in the cube) | near (about half a spacing from a site)
+    repeats: int = 5  # timing repeats; the median is reported
+    angle: float = 30.0  # rotated: rotation of each coordinate plane, degrees
+    jitter: float = 0.25  # jittered: half-width of the per-coordinate noise, in cell widths
+    radius_scale: float = 0.5  # radius: r = radius_scale * n_sites^(-1/dims)
+    step_ratio: float = 0.5  # radius: walk step = step_ratio * r (thesis: 0.025 / 0.045)
+    leafsize: int = 16  # kdtree, ann: sites per leaf
+    ann_eps: float = 1.0  # ann: answers at most (1 + ann_eps) x the nearest distance
+    grid_cell: float = 0.0  # grid: bucket width; 0 = the grid's default (mean site spacing)
+    lsh_tables: int = 16  # lsh: L hash tables
+    lsh_hashes: int = 8  # lsh: K projections per table
+    lsh_width: float = 4.0  # lsh: bucket width in units of the median nearest-site spacing
+    lsh_fallback: str = "brute"  # lsh, no candidate collides: brute (exact scan) | none (-1)
+    rss_trials: int = 0  # trials (the first ones) that also measure a build's resident memory
+
+
+NN_METHODS = ("brute", "kdtree", "grid", "lsh", "ann")
+NN_ARRANGEMENTS = ("lattice", "rotated", "jittered", "radius", "uniform")
+NN_QUERY_KINDS = ("uniform", "near")
+NN_FALLBACKS = ("brute", "none")
 
 
 @dataclass
@@ -125,6 +167,7 @@ class RunConfig:
     results_dir: str = "results"
     mlflow_uri: str = ""  # empty: sqlite:///<results_dir>/mlflow.db
     launcher: LauncherConfig = field(default_factory=LauncherConfig)
+    nn: NNConfig = field(default_factory=NNConfig)  # chapter 3 benchmark points only
 
 
 # Keys that say where or how a run executes, not what it computes: excluded from run_key.
@@ -134,6 +177,32 @@ EXECUTION_KEYS = ("results_dir", "mlflow_uri", "launcher", "budgets")
 def _check(ok: bool, key: str, allowed: str, value: Any) -> None:
     if not ok:
         raise ConfigError(f"{key}={value!r} is out of range: allowed {allowed}")
+
+
+def validate_nn(nn: NNConfig) -> NNConfig:
+    """Range checks of the nn group (one-line ConfigError naming the key)."""
+    _check(nn.method in NN_METHODS, "nn.method", " | ".join(NN_METHODS), nn.method)
+    _check(nn.arrangement in NN_ARRANGEMENTS, "nn.arrangement", " | ".join(NN_ARRANGEMENTS),
+           nn.arrangement)
+    _check(nn.query_kind in NN_QUERY_KINDS, "nn.query_kind", " | ".join(NN_QUERY_KINDS),
+           nn.query_kind)
+    _check(nn.lsh_fallback in NN_FALLBACKS, "nn.lsh_fallback", " | ".join(NN_FALLBACKS),
+           nn.lsh_fallback)
+    _check(nn.n_sites >= 1, "nn.n_sites", ">= 1", nn.n_sites)
+    _check(nn.dims >= 1, "nn.dims", ">= 1", nn.dims)
+    _check(nn.queries >= 1, "nn.queries", ">= 1", nn.queries)
+    _check(nn.repeats >= 1, "nn.repeats", ">= 1", nn.repeats)
+    _check(nn.jitter >= 0.0, "nn.jitter", ">= 0", nn.jitter)
+    _check(nn.radius_scale > 0.0, "nn.radius_scale", "> 0", nn.radius_scale)
+    _check(nn.step_ratio > 0.0, "nn.step_ratio", "> 0", nn.step_ratio)
+    _check(nn.leafsize >= 1, "nn.leafsize", ">= 1", nn.leafsize)
+    _check(nn.grid_cell >= 0.0, "nn.grid_cell", ">= 0 (0 = default)", nn.grid_cell)
+    _check(nn.ann_eps >= 0.0, "nn.ann_eps", ">= 0", nn.ann_eps)
+    _check(nn.lsh_tables >= 1, "nn.lsh_tables", ">= 1", nn.lsh_tables)
+    _check(nn.lsh_hashes >= 1, "nn.lsh_hashes", ">= 1", nn.lsh_hashes)
+    _check(nn.lsh_width > 0.0, "nn.lsh_width", "> 0", nn.lsh_width)
+    _check(nn.rss_trials >= 0, "nn.rss_trials", ">= 0", nn.rss_trials)
+    return nn
 
 
 def validate(cfg: RunConfig) -> RunConfig:
@@ -172,6 +241,7 @@ def validate(cfg: RunConfig) -> RunConfig:
     _check(a.blocks >= 1, "store.adapt.blocks", ">= 1", a.blocks)
     _check(a.target >= 1, "store.adapt.target", ">= 1", a.target)
     _check(a.temp_n >= 1, "store.adapt.temp_n", ">= 1", a.temp_n)
+    validate_nn(cfg.nn)
     return cfg
 
 
@@ -205,5 +275,6 @@ def to_dict(cfg: RunConfig) -> dict:
 
 _DATACLASSES = {
     c.__name__: c
-    for c in (EnvConfig, AdaptConfig, StoreConfig, LearnerConfig, BudgetConfig, LauncherConfig)
+    for c in (EnvConfig, AdaptConfig, StoreConfig, LearnerConfig, BudgetConfig, LauncherConfig,
+              NNConfig)
 }

@@ -4,10 +4,9 @@ Two grids share one geometry (lower corner ``glo``, bucket widths ``gh``, ``ginv
 buckets per dimension ``gdims``, strides ``gstride``; dimension 0 fastest):
 
 - Candidate grid, for a fixed site set (VQE arrangements, adaptive stores between changes):
-  each bucket B lists, in increasing index order, every site s with mindist(B, s) <= U_B,
-  where U_B = min over sites of maxdist(B, s). The nearest site of any point of B is in that
-  list (it is no farther than U_B, and no closer than its mindist), ties included, so a query
-  scans a handful of candidates. CSR layout: ``cstart`` (n_buckets + 1,), ``cand``.
+  each bucket lists, in increasing index order, the sites that can be nearest to a point of it
+  (built by ``vqe.stores.index.candidate_lists``), so a query scans a handful of candidates.
+  CSR layout: ``cstart`` (n_buckets + 1,), ``cand``.
 - Linked-bucket grid, for a growing site set (VQE with radius): ``head`` per bucket, ``nxt`` per
   site; searched outward from the query's bucket (in ``vqe.kernels.turns``).
 
@@ -29,64 +28,6 @@ def bucket_coord(x, glo, ginv, gdims):
     if c >= gdims:
         return gdims - 1
     return c
-
-
-@njit(cache=True)
-def _box_bounds(sites, count, blo, bhi, lo_sq, hi_sq):
-    """Squared min and max distance from the box [blo, bhi] to each site."""
-    dim = blo.shape[0]
-    for j in range(count):
-        mn = 0.0
-        mx = 0.0
-        for d in range(dim):
-            s = sites[j, d]
-            if s < blo[d]:
-                gap = blo[d] - s
-            elif s > bhi[d]:
-                gap = s - bhi[d]
-            else:
-                gap = 0.0
-            far = max(abs(s - blo[d]), abs(s - bhi[d]))
-            mn += gap * gap
-            mx += far * far
-        lo_sq[j] = mn
-        hi_sq[j] = mx
-
-
-@njit(cache=True)
-def build_candidates(sites, count, glo, gh, gdims, gstride):
-    """CSR candidate lists (cstart, cand) of every bucket; see the module docstring."""
-    dim = glo.shape[0]
-    n_buckets = 1
-    for d in range(dim):
-        n_buckets *= gdims[d]
-    lo_sq = np.empty(count)
-    hi_sq = np.empty(count)
-    blo = np.empty(dim)
-    bhi = np.empty(dim)
-    counts = np.zeros(n_buckets + 1, dtype=np.int64)
-    lists = []
-    for b in range(n_buckets):
-        rem = b
-        for d in range(dim - 1, -1, -1):
-            c = rem // gstride[d]
-            rem -= c * gstride[d]
-            blo[d] = glo[d] + c * gh[d]
-            bhi[d] = glo[d] + (c + 1) * gh[d]
-        _box_bounds(sites, count, blo, bhi, lo_sq, hi_sq)
-        bound = np.inf
-        for j in range(count):
-            if hi_sq[j] < bound:
-                bound = hi_sq[j]
-        # slack for rounding in bucket_coord (a query may sit an ulp outside its bucket)
-        bound = bound * (1.0 + 1e-9) + 1e-300
-        keep = np.nonzero(lo_sq[:count] <= bound)[0]
-        lists.append(keep)
-        counts[b + 1] = counts[b] + keep.shape[0]
-    cand = np.empty(counts[n_buckets], dtype=np.int64)
-    for b in range(n_buckets):
-        cand[counts[b]:counts[b + 1]] = lists[b]
-    return counts, cand
 
 
 @njit(cache=True)

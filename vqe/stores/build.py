@@ -9,7 +9,6 @@ from __future__ import annotations
 import numpy as np
 
 from vqe.config import ConfigError
-from vqe.kernels.index import build_candidates
 from vqe.kernels.stores import (
     KIND_LATTICE,
     KIND_QBLOCK,
@@ -20,7 +19,14 @@ from vqe.kernels.stores import (
     rehash,
 )
 from vqe.result import ORIGIN_ARRANGED, ORIGIN_CELL, Snapshot
-from vqe.stores.index import MAX_BUCKETS, bounding_box, grid_spec, spacing_cell
+from vqe.stores.index import (
+    GRID_MAX_DIM,
+    MAX_BUCKETS,
+    bounding_box,
+    candidate_lists,
+    grid_spec,
+    spacing_cell,
+)
 
 SNAPSHOT_MAX_ROWS = 50_000  # larger stores keep their most-visited rows in the snapshot
 
@@ -51,11 +57,12 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
     count, dim = sites.shape
     glo, ghi = bounding_box(sites, lo, hi)
     if cell is None:
-        # about 4 buckets per site, and at most ~4e7 box-site distance evaluations to build
-        buckets = max(1.0, min(4.0 * count, 4e7 / max(count, 1)))
-        cell = spacing_cell(count, glo, ghi) * (count / buckets) ** (1.0 / dim)
+        # about 4 buckets per site; a single bucket above GRID_MAX_DIM dimensions
+        cell = spacing_cell(count, glo, ghi) / 4.0 ** (1.0 / dim)
+        if dim > GRID_MAX_DIM:
+            cell = np.inf
     g = grid_spec(glo, ghi, cell, max_buckets)
-    cstart, cand = build_candidates(sites, count, g.glo, g.gh, g.gdims, g.gstride)
+    cstart, cand = candidate_lists(sites, g)
     a = empty_fields(dim, n_actions)
     a.update(count=np.array([count], dtype=np.int64),
              q=np.zeros((count if with_q else 0, n_actions)),
@@ -148,6 +155,6 @@ def snapshot(st: StoreArrays, obs_low, obs_high) -> Snapshot:
 
 
 __all__ = [
-    "KIND_LATTICE", "KIND_QBLOCK", "KIND_RADIUS", "KIND_SITES", "grow", "n_states", "qblock_store", "radius_store", "sites_store",
-    "snapshot", "store_nbytes",
+    "KIND_LATTICE", "KIND_QBLOCK", "KIND_RADIUS", "KIND_SITES", "grow", "n_states",
+    "qblock_store", "radius_store", "sites_store", "snapshot", "store_nbytes",
 ]
