@@ -32,6 +32,50 @@ lint: $(STAMP) ## ruff lint
 bench: $(STAMP) ## speed benchmarks -> results/bench.json
 	$(BIN)/python -m vqe.bench --out $(RESULTS)/bench.json
 
+# ---- experiments (docs/sweeps.md): each chapter runs every conf/experiment/ch<N>_*.yaml ----
+UI_PORT ?= 5000
+chapter_ids = $(sort $(basename $(notdir $(wildcard conf/experiment/ch$(1)_*.yaml))))
+define run_chapter
+	@ids="$(call chapter_ids,$(1))"; \
+	if [ -z "$$ids" ]; then echo "no experiment configs for chapter $(1) in conf/experiment/"; exit 1; fi; \
+	for id in $$ids; do \
+	  echo "== $$id (budget=$(BUDGET), results in $(RESULTS))"; \
+	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BUDGET) results_dir=$(RESULTS) || exit $$?; \
+	done
+endef
+
+chapter2: $(STAMP) ## chapter 2 (Q-Block vs Q-Table) at BUDGET=thesis; BUDGET=quick: reduced
+	$(call run_chapter,2)
+
+chapter3: $(STAMP) ## chapter 3 (nearest-site search methods) at BUDGET
+	$(call run_chapter,3)
+
+chapter4: $(STAMP) ## chapter 4 (4-D bait world: lattice, VQE with radius) at BUDGET
+	$(call run_chapter,4)
+
+chapter5: $(STAMP) ## chapter 5 (noisy and rotated VQE lattices, Models I and II) at BUDGET
+	$(call run_chapter,5)
+
+chapter6: $(STAMP) ## chapter 6 (the addition method) at BUDGET
+	$(call run_chapter,6)
+
+chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
+	$(call run_chapter,7)
+
+thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
+
+demo: $(STAMP) ## every experiment at the quick budget (minutes), then where the records are
+	@$(MAKE) --no-print-directory thesis BUDGET=quick
+	@echo "records: $(RESULTS)/runs (Parquet, one file per sweep point), $(RESULTS)/snapshots"
+	@echo "MLflow:  $(RESULTS)/mlflow.db; browse with: make ui"
+
+ui: $(STAMP) ## MLflow UI over results/mlflow.db (RESULTS=, UI_PORT=5000) on 127.0.0.1 only
+	MLFLOW_DISABLE_TELEMETRY=true MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false \
+	  $(BIN)/mlflow ui --host 127.0.0.1 --port $(UI_PORT) \
+	  --backend-store-uri sqlite:///$(abspath $(RESULTS))/mlflow.db
+
+.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo ui
+
 clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +

@@ -8,6 +8,12 @@ defaults:
   - learner: default
   - budget: thesis
   - _self_
+  # The sweep driver and Hydra's files under results_dir (conf/hydra/, vqe/sweep).
+  - override hydra/sweeper: vqe
+  - override hydra/launcher: vqe
+  - override hydra/output: vqe
+  - override hydra/callbacks: vqe
+  - override hydra/help: vqe
 
 experiment: adhoc
 # Per-budget sizes; experiment files replace these. `budget=quick` picks the quick row,

@@ -156,6 +156,9 @@ def run_turns(n, world, wp, geo, lp, policy,
     norm = wp[W_NORM]
     period = int(wp[W_MOVING_PERIOD]) if moving else 1
     disc_sq = wp[W_RADIUS] * wp[W_RADIUS] if world == WORLD_BUGPOS else 0.0
+    cached_heading = np.nan
+    cos_h = 1.0
+    sin_h = 0.0
     row = clock[1]
     t = clock[0]
     set_centres(wp, geo, t, centres)
@@ -227,9 +230,12 @@ def run_turns(n, world, wp, geo, lp, policy,
                 if wp[W_RANDOM_STEP] != 0.0:
                     u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
                     length = wp[W_STEP_MIN] + (wp[W_STEP_MAX] - wp[W_STEP_MIN]) * u
-                heading = pos[2] * _DEG
-                nx = pos[0] + length * math.cos(heading)
-                ny = pos[1] + length * math.sin(heading)
+                if pos[2] != cached_heading:  # same values as recomputing every turn
+                    cached_heading = pos[2]
+                    cos_h = math.cos(cached_heading * _DEG)
+                    sin_h = math.sin(cached_heading * _DEG)
+                nx = pos[0] + length * cos_h
+                ny = pos[1] + length * sin_h
             if nx < -arena or nx > arena or ny < -arena or ny > arena:
                 event = EVENT_WALL
                 reward = wp[W_WALL]

@@ -76,8 +76,9 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
 
 def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,
                  capacity: int = 1024, max_buckets: int = MAX_BUCKETS,
-                 bucket_factor: float = 1.0) -> StoreArrays:
-    """VQE with radius: starts empty; buckets are at least `radius` wide (one ring suffices)."""
+                 bucket_factor: float = 3.0) -> StoreArrays:
+    """VQE with radius: starts empty. Buckets are bucket_factor x radius wide (>= radius, so one
+    ring of buckets decides; 3 measured fastest in 4-D, against 1, 1.5, 2, 4, 6, 8)."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     dim = lo.shape[0]

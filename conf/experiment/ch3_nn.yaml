@@ -1,0 +1,35 @@
+# @package _global_
+# Thesis 3.3 (SPEC 6 row ch3_nn, issue 5): the nearest-site search methods behind the VQE store
+# (brute force, scipy's k-d tree for the MD-tree, the project's grid index, LSH, and
+# the k-d tree's (1 + eps)-approximate search for ANN), each on site
+# sets like those the runs make (lattice, rotated, jittered, grown by radius) and uniform ones,
+# 10^2 .. 10^5 sites, 2 .. 40 dimensions, queries uniform in the cube or near a site.
+# One point = one method on one site set: build time, query time per query, bytes, recall
+# (vqe.nn.bench.run_point; columns in docs/nn.md). No learning: episodes/turns are unused (1).
+# Thesis grid: 5 x 5 x 4 x 7 x 2 = 1400 points, 3 trials (site sets) each; resident memory is
+# measured in a child process on trial 0 of every point. Quick: 5 x 3 x 2 x 2 = 60 points.
+# Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
+experiment: ch3_nn
+budgets:
+  thesis: {episodes: 1, turns: 1, trials: 3, queries: 1000, repeats: 5, rss_trials: 1}
+  quick: {episodes: 1, turns: 1, trials: 1, queries: 200, repeats: 3, rss_trials: 0}
+nn:
+  queries: ${budgets.${budget.name}.queries}
+  repeats: ${budgets.${budget.name}.repeats}
+  rss_trials: ${budgets.${budget.name}.rss_trials}
+
+hydra:
+  launcher:
+    trial_fn: vqe.nn.bench:run_trial  # one row per trial as a one-episode TrialResult
+  sweeper:
+    params:
+      nn.method: brute,kdtree,grid,lsh,ann
+      nn.arrangement: lattice,rotated,jittered,radius,uniform
+      nn.n_sites: 100,1000,10000,100000
+      nn.dims: 2,4,8,16,24,32,40
+      nn.query_kind: uniform,near
+    quick_params:
+      nn.arrangement: lattice,radius,uniform
+      nn.n_sites: 100,1000
+      nn.dims: 2,8
+      nn.query_kind: uniform

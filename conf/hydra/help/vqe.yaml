@@ -1,0 +1,23 @@
+# `python -m vqe --help`
+app_name: vqe
+header: |
+  vqe: Q-learning with Voronoi Q-value Elements (a reproduction of the VQE thesis).
+
+  One configuration, all its trials:   python -m vqe store=vqe store.n=20 trials=3
+  A thesis experiment's sweep:          python -m vqe -m +experiment=ch5_m2_rotation
+  ... at the reduced budget and grid:  python -m vqe -m +experiment=ch5_m2_rotation budget=quick
+  ... narrowed / extended:             python -m vqe -m +experiment=ch5_m2_noise store.n=10,20
+  ... on a Dask cluster:               ... launcher.backend=dask launcher.address=tcp://HOST:8786
+  Records: <results_dir>/runs (Parquet), snapshots/, mlflow.db (make ui).
+  Exit status: 0 ok, 1 some trials failed (recorded), 2 configuration error (nothing written).
+footer: |
+  Experiments (+experiment=<id>): conf/experiment/. Use --hydra-help for Hydra's own flags.
+template: |
+  ${hydra.help.header}
+  == Configuration groups ==
+  $APP_CONFIG_GROUPS
+
+  == Config (override any key: key=value; sweep with -m key=a,b) ==
+  $CONFIG
+
+  ${hydra.help.footer}

@@ -1,0 +1,13 @@
+# Addition method of VQEs (thesis chapter 6, SPEC 5.1): learning starts on a temporary
+# temp_n x temp_n lattice; state transition vectors (STVs) are grouped every stv_batch STVs
+# (Model II: block counting; Model I: LBG) and VQEs are added at the groups' centroids,
+# up to `target` VQEs. Readings of the open points: docs/interpretations.d/adapt.md.
+name: addition
+adapt:
+  temp_n: 10
+  stv_batch: 1000
+  blocks: 30
+  ratio: 0.8
+  target: 196
+  lbg_threshold: 0.1
+  magnification: 3.0

@@ -1,0 +1,1 @@
+"""Hydra plugins of the vqe package (namespace package ``hydra_plugins``)."""

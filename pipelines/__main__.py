@@ -1,0 +1,66 @@
+"""Command line: draw a chapter's figures (or all) and the claims report from the records.
+
+    python -m pipelines <ch2|ch3|ch4|ch5|ch6|ch7|all|report> [--results results] [--budget B]
+
+Figures go to ``<results>/figures/<chapter>/<figure>.png`` (+ .svg), the report to
+``<results>/report.md`` and ``.html``; every path written is printed. The report always covers
+all ten claims (a claim whose experiment has no records reads "not run").
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from pipelines import chapters, report
+from pipelines.load import load_records
+
+
+def run(target: str, results: str | Path = "results", budget: str | None = None,
+        out: str | Path | None = None, quiet: bool = False) -> dict:
+    """Draw ``target``'s figures (none for "report") and write the report; returns the paths."""
+    results = Path(results)
+    out = Path(out) if out else results / "figures"
+    names = chapters.NAMES if target == "all" else (() if target == "report" else (target,))
+    for name in names:
+        chapters.module(name)  # fail early on an unknown chapter
+    df = load_records(results)
+    figs = []
+    for name in names:
+        t0 = time.perf_counter()
+        made = chapters.module(name).plot(df, out, results, budget)
+        figs += made
+        if not quiet:
+            print(f"{name}: {len(made)} figures in {out / name} ({time.perf_counter() - t0:.1f} s)")
+            for f in made:
+                print(f"  {f.png}")
+    claim_list = report.evaluate(df, budget)
+    md, page = report.write(claim_list, df, results, str(results), figs)
+    if not quiet:
+        for c in claim_list:
+            print(f"  {c.cid:>3}  {c.verdict:<15} ({c.budget or '-'})")
+        print(f"report: {md}  {page}")
+    return {"figures": figs, "report": (md, page), "claims": claim_list}
+
+
+def main(argv=None) -> int:
+    """Parse arguments and run."""
+    ap = argparse.ArgumentParser(prog="python -m pipelines", description=__doc__.split("\n\n")[0])
+    ap.add_argument("target", help=f"{' | '.join(chapters.NAMES)} | all | report")
+    ap.add_argument("--results", default="results", help="results directory (default: results)")
+    ap.add_argument("--budget", default=None, choices=("thesis", "quick"),
+                    help="budget to read (default: thesis where recorded, else quick)")
+    ap.add_argument("--out", default=None, help="figure root (default: <results>/figures)")
+    args = ap.parse_args(argv)
+    try:
+        run(args.target, args.results, args.budget, args.out)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,183 @@
+"""The compiled passes (vqe.adapt.fast) against their numpy / Python twins: same bytes."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import vqe.adapt.runner as adapt_runner
+from vqe.adapt.blocks import BlockVotes, min_pairwise_distance, stv_points
+from vqe.adapt.controller import AdditionController
+from vqe.adapt.fast import StvPipe
+from vqe.adapt.integrate import greedy_at, greedy_at_reference
+from vqe.adapt.lbg import lbg
+from vqe.adapt.stv import StvExtractor
+from vqe.config import AdaptConfig, BudgetConfig, EnvConfig, RunConfig, StoreConfig
+from vqe.trial import run_trial
+
+LOW, HIGH = np.array([-100.0, -100.0]), np.array([100.0, 100.0])
+
+
+def _trace(rng, t, n_actions=4, p_keep=0.6, p_reward=0.02, rows=40):
+    obs = rng.uniform(-100, 100, (t, 2))
+    nxt = np.clip(obs + rng.normal(0, 5, (t, 2)), -100, 100)
+    act = np.empty(t, np.int64)
+    act[0] = 0
+    for i in range(1, t):
+        act[i] = act[i - 1] if rng.random() < p_keep else rng.integers(n_actions)
+    u = rng.random(t)
+    event = np.where(u < p_reward, 1, np.where(u < 2 * p_reward, -1, 0)).astype(np.int8)
+    return obs, nxt, act, event, rng.integers(0, rows, t)
+
+
+def _chunks(tr, rng, longest=700):
+    t, at = tr[2].shape[0], 0
+    while at < t:
+        k = int(rng.integers(0, longest))  # empty chunks too
+        yield tuple(np.ascontiguousarray(x[at:at + k]) for x in tr)
+        at += k
+
+
+@pytest.mark.parametrize("scope_final,use_filter,point,dim", [
+    (True, False, "mid", 2), (False, True, "mid", 2), (False, True, "start", 2),
+    (False, False, "end", 2), (False, True, "mid", 3), (False, True, "end", 1)])
+def test_pipe_equals_extractor_and_accept(scope_final, use_filter, point, dim):
+    rng = np.random.default_rng(7)
+    tr = _trace(rng, 20000, p_keep=0.9, p_reward=0.004)  # paths over many chunks
+    if dim != 2:  # the generic (not written-out) path
+        tr = (*(np.ascontiguousarray(np.c_[x, x[:, ::-1]][:, :dim]) for x in tr[:2]), *tr[2:])
+    low, high = np.full(dim, -100.0), np.full(dim, 100.0)
+    sites = rng.uniform(-100, 100, (40, dim))
+    cfg = dataclasses.replace(AdaptConfig(), first_scope="final" if scope_final else "path",
+                              next_filter="reference" if use_filter else "none",
+                              stv_point=point)
+    ref = AdditionController(cfg, 4, low, high, "lbg", None, None, fast=False)
+    ref.stage = 0 if scope_final else 1
+    pipe = StvPipe(dim, low, high, cfg.temp_n, point)
+    ext = StvExtractor(dim, "path")
+    want_pts, want_act = [], []
+    for n, chunk in enumerate(_chunks(tr, rng)):
+        stvs = ext.feed(*chunk)
+        keep = ref.accept(stvs, sites)
+        want_pts.append(stv_points(stvs.take(keep), point))
+        want_act.append(stvs.action[keep])
+        pipe.feed(chunk, sites, scope_final, use_filter)
+        if n % 7 == 3:  # a site-set change: rows renamed, some removed
+            old_to_new = rng.permutation(40)
+            old_to_new[rng.random(40) < 0.2] = -1
+            ext.remap_rows(old_to_new)
+            pipe.remap_rows(old_to_new)
+    pts, act = pipe.pop(len(pipe))
+    assert len(act) > (40 if scope_final else 500)
+    np.testing.assert_array_equal(act, np.concatenate(want_act))
+    np.testing.assert_array_equal(pts, np.concatenate(want_pts))
+
+
+def test_pipe_votes_equal_block_votes_batch_by_batch():
+    rng = np.random.default_rng(3)
+    tr = _trace(rng, 30000, p_keep=0.3, p_reward=0.05)
+    tr[0][:] = np.round(tr[0] / 40) * 40  # STVs crowd a few blocks: groups cross
+    batch = 300
+    votes = BlockVotes(LOW, HIGH, 30, 4, batch / 4)
+    ref = BlockVotes(LOW, HIGH, 30, 4, batch / 4, fast=False)
+    pipe = StvPipe(2, LOW, HIGH, 10, "start", votes, batch)
+    plain = StvPipe(2, LOW, HIGH, 10, "start")
+    sites = np.zeros((0, 2))
+    queue_pts, queue_act, stops = np.zeros((0, 2)), np.zeros(0, np.int64), 0
+    for chunk in _chunks(tr, rng, 500):
+        plain.feed(chunk, sites)
+        p, a = plain.pop(len(plain))
+        queue_pts, queue_act = np.vstack([queue_pts, p]), np.r_[queue_act, a]
+        stop = pipe.feed(chunk, sites, vote=True)
+        while True:
+            if len(queue_act) < batch:
+                assert not stop
+                break
+            ref.add_reference(queue_pts[:batch], queue_act[:batch])
+            queue_pts, queue_act = queue_pts[batch:], queue_act[batch:]
+            cand = ref.candidates()[1]
+            if cand.size:  # the pipe stops exactly at the batches with candidates
+                assert stop
+                stops += 1
+                assert np.array_equal(votes.candidates()[1], cand)
+                votes.clear(cand)
+                ref.clear(cand)
+                stop = pipe.feed(None, sites, vote=True)
+        # the pipe has voted the partial batch too (sums join at the batch's end)
+        assert len(pipe) == len(queue_act)
+        partial = np.bincount(ref.group_of(queue_pts, queue_act), minlength=ref.count.size)
+        assert np.array_equal(votes.count, ref.count + partial)
+        assert np.array_equal(votes.sums, ref.sums)
+        done = ref.crossed >= 0
+        assert np.array_equal(votes.crossed[done], ref.crossed[done])
+        assert votes.serial == ref.serial + len(queue_act)
+    assert stops > 3
+
+
+def test_block_votes_add_twins():
+    rng = np.random.default_rng(5)
+    a, b = (BlockVotes(LOW, HIGH, 30, 3, 4.0, fast=f) for f in (True, False))
+    for _ in range(20):
+        pts = np.round(rng.uniform(-110, 110, (int(rng.integers(0, 200)), 2)))
+        act = rng.integers(0, 3, len(pts))
+        a.add(pts, act)
+        b.add(pts, act)
+        for f in ("count", "sums", "crossed"):
+            assert np.array_equal(getattr(a, f), getattr(b, f))
+        grp = a.candidates()[1][::2]
+        a.clear(grp)
+        b.clear(grp)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_lbg_twins(seed):
+    rng = np.random.default_rng(seed)
+    n, dim = int(rng.integers(5, 900)), int(rng.integers(1, 4))
+    pts = rng.random((n, dim))
+    if seed % 3 == 1:
+        pts = np.round(pts * 5) / 5  # duplicates and ties
+    kw = dict(threshold=[0.1, 1e-3][seed % 2], step=[1.0, 0.5][seed % 2 == 0],
+              spread=[0.0, 0.04, 0.1][seed % 3], k_init=1 + seed % 3)
+    k_max = int(rng.integers(1, 80))
+    a = lbg(pts, k_max, np.random.default_rng(seed), fast=True, **kw)
+    b = lbg(pts, k_max, np.random.default_rng(seed), fast=False, **kw)
+    for f in ("codebook", "labels", "error"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert (a.movement, a.iterations, a.converged) == (b.movement, b.iterations, b.converged)
+
+
+def test_nearest_and_min_distance_twins():
+    rng = np.random.default_rng(1)
+    for dim in (1, 2, 3):
+        sites = np.round(rng.random((150, dim)) * 8) / 8  # duplicated sites: ties
+        q = rng.random((150, 3))
+        pts = np.round(rng.random((2000, dim)) * 16) / 16
+        assert np.array_equal(greedy_at(pts, sites, q), greedy_at_reference(pts, sites, q))
+        assert min_pairwise_distance(sites, True) == min_pairwise_distance(sites, False)
+        assert min_pairwise_distance(sites[:1], True) == np.inf
+
+
+def _cfg(env, store, episodes, turns, **adapt):
+    cfg = RunConfig(env=EnvConfig(name=env, n_actions=4 if env == "model2" else 3),
+                    store=StoreConfig(name=store),
+                    budget=BudgetConfig(episodes=episodes, turns=turns))
+    for k, v in adapt.items():
+        setattr(cfg.store.adapt, k, v)
+    return cfg
+
+
+@pytest.mark.parametrize("cfg", [
+    _cfg("model2", "addition", 3, 30000, target=40, stv_batch=400, chunk=700),
+    _cfg("model1", "addition", 2, 20000, target=60, stv_batch=300),
+    _cfg("model1", "integration", 3, 20000, merge_min_added=60, merge_target=40,
+         merge_every=5000, merge_stable_turns=5000),
+], ids=["m2_addition", "m1_addition", "m1_integration"])
+def test_compiled_chunk_loop_equals_python_loop(cfg, monkeypatch):
+    fast = run_trial(cfg, 0)
+    make = adapt_runner.make_controller
+    monkeypatch.setattr(adapt_runner, "make_controller", lambda runner: make(runner, False))
+    ref = run_trial(cfg, 0)
+    assert fast.equals(ref)
+    for k, v in ref.extra.items():
+        assert np.array_equal(fast.extra[k], v, equal_nan=True), k
+    assert fast.extra["added"].sum() > 0

@@ -1,0 +1,86 @@
+"""The loader reads the documented record layout (docs/design.md) back into the tidy frame."""
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipelines import load, synthetic
+
+EXPS = ["ch2_qblock", "ch4_lattice", "ch6_m1_addition", "ch7_integration"]
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    root = tmp_path_factory.mktemp("records")
+    frame = synthetic.make_records(trials=3, episodes=4, experiments=EXPS)
+    synthetic.write_records(frame, root)
+    synthetic.write_snapshots(frame, root)
+    return root, frame
+
+
+def test_round_trip_keeps_every_row_and_value(written):
+    root, frame = written
+    df = load.load_records(root)
+    assert len(df) == len(frame)
+    assert sorted(df["experiment"].unique()) == sorted(EXPS)
+    key = ["experiment", "run_key", "trial", "episode"]
+    a = df.sort_values(key).reset_index(drop=True)
+    b = load.tidy(frame).sort_values(key).reset_index(drop=True)
+    for col in ("rewards", "n_states", "seconds", "store.n", "env.n_baits"):
+        np.testing.assert_allclose(a[col].to_numpy(float), b[col].to_numpy(float))
+    assert (a["run_key"] == b["run_key"]).all()
+
+
+def test_columns_are_the_union_of_the_files(written):
+    root, _ = written
+    df = load.load_records(root)
+    assert {"store.n", "env.n_baits", "env.moving", "store.name"} <= set(df.columns)
+    ch4 = df[df["experiment"] == "ch4_lattice"]
+    assert ch4["env.n_baits"].isna().all() and ch4["store.n"].notna().all()
+
+
+def test_one_experiment_and_missing_ones(written, tmp_path):
+    root, _ = written
+    only = load.load_records(root, "ch4_lattice")
+    assert set(only["experiment"]) == {"ch4_lattice"}
+    assert load.load_records(root, "ch5_m1_noise").empty
+    assert load.load_records(tmp_path / "nowhere").empty
+    assert load.experiments(root) == sorted(EXPS)
+
+
+def test_experiment_frame_prefers_thesis_budget():
+    thesis = synthetic.make_records(trials=2, episodes=2, experiments=["ch4_lattice"])
+    quick = synthetic.make_records(trials=2, episodes=2, experiments=["ch4_lattice"],
+                                   budget="quick")
+    both = load.tidy(pd.concat([quick, thesis]))
+    sub, used = load.experiment_frame(both, "ch4_lattice")
+    assert used == "thesis" and set(sub["budget"]) == {"thesis"}
+    sub, used = load.experiment_frame(both, "ch4_lattice", "quick")
+    assert used == "quick" and len(sub) == len(quick)
+    assert load.experiment_frame(both, "ch7_integration")[1] == ""
+
+
+def test_summary_counts_failed_trials(written):
+    root, _ = written
+    s = load.summary(load.load_records(root)).set_index("experiment")
+    # synthetic Q-Table is refused at dims 10..40 (16 points) x 3 trials
+    assert s.loc["ch2_qblock", "refused"] == 16 * 3 and s.loc["ch2_qblock", "failed"] == 0
+    assert s.loc["ch4_lattice", "trials"] == 2 * 3
+    assert s.loc["ch4_lattice", "episodes"] == 4
+
+
+def test_snapshots_are_found_and_loaded(written):
+    root, frame = written
+    snaps = load.find_snapshots(root)
+    assert set(snaps["experiment"]) == {"ch6_m1_addition", "ch7_integration"}
+    row = snaps.iloc[0]
+    assert row["path"] == load.snapshot_path(root, row["experiment"], row["run_key"],
+                                             row["trial"])
+    arrays = load.load_snapshot(row["path"])
+    assert {"sites", "q", "visits", "origin", "stage", "obs_low", "obs_high"} <= set(arrays)
+    params = load.run_params(load.load_records(root), row["run_key"])
+    assert params["experiment"] == row["experiment"] and "store.name" in params
+
+
+def test_mlflow_without_a_store_is_empty(tmp_path):
+    assert load.load_mlflow_runs(tmp_path).empty

@@ -1,0 +1,197 @@
+"""Records: run_key, the Parquet schema, checked reads, merges, atomic writes, snapshots."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+from vqe.config import RunConfig
+from vqe.records import atomic
+from vqe.records.keys import hashed_params, param_types, run_key
+from vqe.records.parquet import CorruptRecord, merge, read_point, split_trials, write_point
+from vqe.records.schema import (
+    CORE_NAMES,
+    STATUS_FAILED,
+    STATUS_OK,
+    param_fields,
+    schema,
+    trial_table,
+)
+from vqe.records.snapshots import npz_bytes, read_snapshot, write_snapshot
+from vqe.result import EPISODE_COLUMNS, Snapshot
+
+
+def episodes(n: int, base: int = 0) -> dict[str, np.ndarray]:
+    out = {k: np.zeros(n, dtype=t) for k, t in EPISODE_COLUMNS.items()}
+    out["episode"][:] = np.arange(n)
+    out["rewards"][:] = base + np.arange(n) * 3
+    out["n_states"][:] = 100
+    out["seconds"][:] = 0.5
+    return out
+
+
+def rows(cfg: RunConfig, trial: int, status: str = STATUS_OK, n: int = 3) -> pa.Table:
+    key = run_key(cfg)
+    common = dict(experiment=cfg.experiment, run_key=key, params=hashed_params(cfg), trial=trial,
+                  seed=12345678901234567890 + trial)
+    if status == STATUS_OK:
+        return trial_table(**common, status=status, episodes=episodes(n, 10 * trial))
+    return trial_table(**common, status=status, message="ValueError: boom")
+
+
+def test_run_key_ignores_execution_keys_and_trials_only():
+    a = RunConfig()
+    b = RunConfig(trials=3, results_dir="/elsewhere", mlflow_uri="http://x")
+    b.launcher.backend, b.launcher.n_jobs, b.budgets = "dask", 7, {"quick": {"trials": 1}}
+    assert run_key(a) == run_key(b)
+    for change in (lambda c: setattr(c.store, "n", 11), lambda c: setattr(c, "seed", 1),
+                   lambda c: setattr(c.budget, "name", "quick"),
+                   lambda c: setattr(c.learner, "epsilon", 0.2),
+                   lambda c: setattr(c, "experiment", "other")):
+        c = RunConfig()
+        change(c)
+        assert run_key(c) != run_key(a)
+    c = RunConfig()
+    c.store.angle = 5  # an int in a float field is the same configuration as 5.0
+    d = RunConfig()
+    d.store.angle = 5.0
+    assert run_key(c) == run_key(d)
+
+
+def test_run_key_is_the_same_in_another_process():
+    code = ("from vqe.config import RunConfig; from vqe.records.keys import run_key; "
+            "c = RunConfig(); c.store.n = 13; c.env.action_angle = 22.5; print(run_key(c))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env={**os.environ, "PYTHONHASHSEED": "123"})
+    c = RunConfig()
+    c.store.n, c.env.action_angle = 13, 22.5
+    assert out.stdout.strip() == run_key(c)
+    assert len(run_key(c)) == 16
+
+
+def test_schema_holds_core_columns_and_every_hashed_key():
+    sch = schema()
+    assert sch.names[: len(CORE_NAMES)] == CORE_NAMES
+    cols = set(sch.names)
+    for key in param_types():
+        if key == "experiment":
+            continue
+        name = {"seed": "sweep_seed", "budget.name": "budget"}.get(key, key)
+        assert name in cols, key
+    assert sch.field("seed").type == pa.uint64()
+    assert sch.field("store.n").type == pa.int64()
+    assert sch.field("store.angle").type == pa.float64()
+    assert sch.field("env.moving").type == pa.bool_()
+    assert len(param_fields()) == len(param_types()) - 1
+
+
+def test_trial_table_values():
+    cfg = RunConfig()
+    cfg.store.n = 12
+    t = rows(cfg, 2)
+    assert t.num_rows == 3
+    assert t["rewards"].to_pylist() == [20, 23, 26]
+    assert t["episode"].to_pylist() == [0, 1, 2]
+    assert t["store.n"].to_pylist() == [12, 12, 12]
+    assert t["budget"].to_pylist() == ["thesis"] * 3
+    assert t["seed"].to_pylist() == [12345678901234567892] * 3
+    f = rows(cfg, 1, STATUS_FAILED)
+    assert f.num_rows == 1 and f["episode"].to_pylist() == [None]
+    assert f["message"].to_pylist() == ["ValueError: boom"]
+
+
+def write(path, cfg, tables):
+    table = merge(None, {int(t["trial"][0].as_py()): t for t in tables})
+    write_point(path, table, run_key=run_key(cfg), config_json="{}", swept=["store.n"])
+    return table
+
+
+def test_write_read_round_trip_and_metadata(tmp_path):
+    cfg = RunConfig()
+    cfg.budget.episodes = 3
+    path = tmp_path / "p.parquet"
+    table = write(path, cfg, [rows(cfg, 1), rows(cfg, 0)])
+    back = read_point(path, run_key(cfg))
+    assert back.drop_columns([]).equals(table.replace_schema_metadata(back.schema.metadata))
+    assert back["trial"].to_pylist() == [0, 0, 0, 1, 1, 1]
+    assert json.loads(back.schema.metadata[b"vqe.swept"]) == ["store.n"]
+    assert [p.name for p in tmp_path.iterdir()] == ["p.parquet"]  # no temp file left
+
+
+@pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "other_key",
+                                    "missing_episode"])
+def test_damaged_files_are_detected(tmp_path, damage):
+    cfg = RunConfig()
+    cfg.budget.episodes = 3
+    path = tmp_path / "p.parquet"
+    key = run_key(cfg)
+    write(path, cfg, [rows(cfg, 0), rows(cfg, 1)])
+    data = bytearray(path.read_bytes())
+    if damage == "truncate":
+        path.write_bytes(data[: len(data) // 2])
+    elif damage == "flip":
+        meta = pq.ParquetFile(path).metadata
+        col = meta.row_group(0).column(CORE_NAMES.index("rewards"))
+        start = col.data_page_offset
+        data[start + col.total_compressed_size // 2] ^= 0x5A  # a byte inside a data page
+        path.write_bytes(bytes(data))
+    elif damage == "garbage":
+        path.write_bytes(os.urandom(len(data)))
+    elif damage == "empty":
+        path.write_bytes(b"")
+    elif damage == "other_key":
+        key = "0" * 16
+    elif damage == "missing_episode":
+        table = pq.read_table(path)
+        pq.write_table(table.slice(0, 5).replace_schema_metadata(table.schema.metadata), path)
+    with pytest.raises(CorruptRecord):
+        read_point(path, key)
+
+
+def test_merge_keeps_done_trials_and_replaces_failed_ones():
+    cfg = RunConfig()
+    old = merge(None, {0: rows(cfg, 0), 1: rows(cfg, 1, STATUS_FAILED)})
+    new = merge(old, {1: rows(cfg, 1), 2: rows(cfg, 2)})
+    parts = split_trials(new)
+    assert sorted(parts) == [0, 1, 2]
+    assert parts[1]["status"].to_pylist() == [STATUS_OK] * 3
+    again = merge(new, {1: rows(cfg, 1, STATUS_FAILED)})  # a later failure never erases data
+    assert split_trials(again)[1]["status"].to_pylist() == [STATUS_OK] * 3
+    assert again.num_rows == 9
+
+
+def test_atomic_replace_and_stale_temps(tmp_path):
+    target = tmp_path / "x.bin"
+    atomic.write_bytes(target, b"one")
+    with pytest.raises(RuntimeError), atomic.replacing(target) as tmp:
+        tmp.write_bytes(b"half")
+        raise RuntimeError("writer dies before the rename")
+    assert target.read_bytes() == b"one"
+    assert [p.name for p in tmp_path.iterdir()] == ["x.bin"]
+    dead = tmp_path / ".x.bin.tmp-999999999-abcd1234"  # no such pid
+    live = tmp_path / f".x.bin.tmp-{os.getpid()}-abcd1234"
+    dead.write_bytes(b"")
+    live.write_bytes(b"")
+    assert atomic.remove_stale_temps(tmp_path) == 1
+    assert live.exists() and not dead.exists()
+
+
+def test_snapshot_files_are_deterministic_and_loadable(tmp_path):
+    rng = np.random.default_rng(0)
+    snap = Snapshot(sites=rng.random((5, 2)), q=rng.random((5, 4)), visits=np.arange(5),
+                    origin=np.zeros(5, np.int8), stage=np.ones(5, np.int16),
+                    obs_low=np.zeros(2), obs_high=np.ones(2))
+    write_snapshot(tmp_path / "a.npz", snap)
+    write_snapshot(tmp_path / "b.npz", snap)
+    assert (tmp_path / "a.npz").read_bytes() == (tmp_path / "b.npz").read_bytes()
+    assert (tmp_path / "a.npz").read_bytes() == npz_bytes(snap.arrays())
+    back = read_snapshot(tmp_path / "a.npz")
+    for k, v in snap.arrays().items():
+        assert back[k].dtype == v.dtype and np.array_equal(back[k], v)

@@ -1,0 +1,749 @@
+"""Compiled passes of the adaptive methods, one call per chunk or per grouping step.
+
+Each kernel here has a plain-numpy twin that stays the reference (the tests hold the pairs to
+the same bytes): :class:`StvPipe` is ``StvExtractor("path")`` + ``AdditionController.accept``
++ ``stv_points``; :func:`votes_add` is ``BlockVotes.add_reference``; :func:`refine` /
+:func:`assign` are ``lbg._refine_reference`` / ``nearest`` + ``group_error`` (with Hamerly's
+bounds, which skip only provably unchanged assignments);
+:func:`nearest_sites` is the argmin of ``integrate.greedy_at_reference``.
+
+:func:`drive` runs the chunk loop of an adaptive trial (turn kernel, then these passes)
+without returning to Python between chunks that change nothing.
+
+Every compiled function that calls another is in this file: numba's cache watches only the file
+defining a function, and ``vqe.kernels`` keys the whole cache directory on its own sources, so
+an edit here or there recompiles what depends on it.
+
+Exactness: every distance is summed over dimensions in increasing order, one term at a time,
+and every accumulation runs in input order, as numpy does for the twins' reductions over at
+most 8 dimensions (numpy switches to pairwise summation beyond 8 terms, so the callers use the
+twins when ``dim > MAX_DIM``). Numba compiles without fastmath, so each operation is the same
+IEEE operation as its numpy counterpart.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from vqe.kernels.turns import run_turns
+
+MAX_DIM = 8  # numpy sums <= 8 terms sequentially; beyond that the twins are used
+EVENT_REWARD = 1
+POINT_CODES = {"mid": 0, "start": 1, "end": 2}
+
+
+# ---------------------------------------------------------------- STV extraction + acceptance
+# StvPipe.state (int64): closed runs of the open path, a run is open (0/1), points queued,
+# queued points already voted (the current batch so far), vote serial, threshold crossings in
+# the current batch.
+S_NPATH, S_OPEN, S_QUEUED, S_VOTED, S_SERIAL, S_CROSSED = range(6)
+# StvPipe.mode (int64): scope "final" (0/1), reference filter (0/1), point code, temp_n,
+# vote (0/1), stv_batch, votes needed to pass the threshold, blocks per side, actions.
+M_FINAL, M_FILTER, M_POINT, M_TEMP_N, M_VOTE, M_BATCH, M_NEED, M_BLOCKS, M_ACTIONS = range(9)
+
+
+@njit(cache=True, inline="always")
+def _floor_div(a, w, inv):
+    """floor(a / w), the division skipped when a * inv (inv = 1 / w, within a few ulps of
+    a / w) is not within 1e-7 of an integer, so both floor the same."""
+    r = a * inv
+    f = np.floor(r)
+    if r - f > 1e-7 and f + 1.0 - r > 1e-7 and abs(r) < 1e6:
+        return f
+    return np.floor(a / w)
+
+
+@njit(cache=True, inline="always")
+def _floor_block(a, ext, blocks, scale):
+    """floor(a / ext * blocks) (numpy's order of operations), the division skipped as in
+    :func:`_floor_div` (scale = blocks / ext)."""
+    r = a * scale
+    f = np.floor(r)
+    if r - f > 1e-7 and f + 1.0 - r > 1e-7 and abs(r) < 1e6:
+        return f
+    return np.floor(a / ext * blocks)
+
+
+@njit(cache=True, inline="always")
+def _sqrt_less(t2, v2):
+    """sqrt(t2) < sqrt(v2) for t2, v2 >= 0, the square roots taken only when t2 and v2 are
+    within 1e-12 of each other (sqrt is monotone and correctly rounded)."""
+    if t2 < v2 * (1.0 - 1e-12):
+        return True
+    if t2 > v2 * (1.0 + 1e-12):
+        return False
+    return math.sqrt(t2) < math.sqrt(v2)
+
+
+@njit(cache=True)
+def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode, low, width,
+          sites, out_pts, out_act, blow, bhigh, count, sums, crossed, tmp, out_grp, recip):
+    """One chunk through the STV pipeline (see :class:`StvPipe`); the buffers have room.
+    recip: 1 / width (D), then blocks / (bhigh - blow) (D). Returns 1 when voting stopped at
+    the end of a batch in which a group passed the threshold (that batch's points are off
+    the queue), else 0.
+
+    Runs of the chunk are kept as their first turn's index (``rs``), read from the trace when
+    their path ends; the runs carried from earlier chunks (``p_*``: npath closed, then the
+    open one) are copies, and so are, at the chunk's end, the runs of the path still open."""
+    dim = obs.shape[1]
+    t_all = act.shape[0]
+    npath, has_open, nout = state[S_NPATH], state[S_OPEN], state[S_QUEUED]
+    scope_final, use_filter, point = mode[M_FINAL], mode[M_FILTER], mode[M_POINT]
+    top = mode[M_TEMP_N] - 1.0
+    ncar = npath + has_open  # carried runs of the open path
+    car_open = has_open == 1  # the last carried run goes on in this chunk
+    is_open = has_open == 1
+    cur = p_act[npath] if has_open == 1 else -1
+    rs = np.empty(t_all + 1, np.int64)
+    sx, ex = np.empty(dim), np.empty(dim)
+    n_sites = sites.shape[0]
+    nr = 0
+    for i in range(t_all):
+        a = act[i]
+        if not is_open or a != cur:
+            if car_open:  # the carried run ended with the previous turn (if in this chunk)
+                if i > 0:
+                    for d in range(dim):
+                        p_end[npath, d] = nobs[i - 1, d]
+                car_open = False
+            rs[nr] = i
+            nr += 1
+            cur = a
+            is_open = True
+        if event[i] != EVENT_REWARD:
+            continue
+        # the open run entered the reward area: every run of its path is an STV, in order
+        if nr == 0:  # the final run is the carried one
+            for d in range(dim):
+                p_end[npath, d] = nobs[i, d]
+            car_open = False
+        rs[nr] = i + 1
+        for k in range(ncar + nr):
+            # the run's start, end, action and first row: a carried copy or the trace
+            if scope_final == 1 and k < ncar + nr - 1:
+                continue
+            # (copied, not aliased: assigning arrays to a variable costs reference counts)
+            if k < ncar:
+                for d in range(dim):
+                    sx[d] = p_start[k, d]
+                    ex[d] = p_end[k, d]
+                a, r = p_act[k], p_row[k]
+            else:
+                i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
+                for d in range(dim):
+                    sx[d] = obs[i_s, d]
+                    ex[d] = nobs[i_e, d]
+                a, r = act[i_s], row[i_s]
+            if dim == 2:  # the models' case, written out (0.0 + a + b == a + b)
+                x0, x1 = sx[0], sx[1]
+                if use_filter == 1 and n_sites > 0:
+                    c = min(max(_floor_div(x0 - low[0], width[0], recip[0]), 0.0), top)
+                    d0 = x0 - (low[0] + (c + 0.5) * width[0])
+                    c = min(max(_floor_div(x1 - low[1], width[1], recip[1]), 0.0), top)
+                    d1 = x1 - (low[1] + (c + 0.5) * width[1])
+                    t2 = d0 * d0 + d1 * d1
+                    v2 = np.inf
+                    for j in range(r if r >= 0 else 0, r + 1 if r >= 0 else n_sites):
+                        d0 = x0 - sites[j, 0]
+                        d1 = x1 - sites[j, 1]
+                        s2 = d0 * d0 + d1 * d1
+                        if s2 < v2:
+                            v2 = s2
+                    if not _sqrt_less(t2, v2):
+                        continue  # a "VQE to VQE" STV
+                if point == 0:
+                    out_pts[nout, 0] = 0.5 * (x0 + ex[0])
+                    out_pts[nout, 1] = 0.5 * (x1 + ex[1])
+                elif point == 1:
+                    out_pts[nout, 0] = x0
+                    out_pts[nout, 1] = x1
+                else:
+                    out_pts[nout, 0] = ex[0]
+                    out_pts[nout, 1] = ex[1]
+                out_act[nout] = a
+                nout += 1
+                continue
+            if use_filter == 1 and n_sites > 0:
+                t2 = 0.0
+                for d in range(dim):
+                    c = _floor_div(sx[d] - low[d], width[d], recip[d])
+                    c = min(max(c, 0.0), top)
+                    diff = sx[d] - (low[d] + (c + 0.5) * width[d])
+                    t2 += diff * diff
+                if r >= 0:
+                    v2 = 0.0
+                    for d in range(dim):
+                        diff = sx[d] - sites[r, d]
+                        v2 += diff * diff
+                else:  # the run's first row was removed since: nearest VQE by a scan
+                    v2 = np.inf
+                    for j in range(n_sites):
+                        s2 = 0.0
+                        for d in range(dim):
+                            diff = sx[d] - sites[j, d]
+                            s2 += diff * diff
+                        if s2 < v2:
+                            v2 = s2
+                if not _sqrt_less(t2, v2):
+                    continue  # a "VQE to VQE" STV
+            for d in range(dim):
+                if point == 0:
+                    out_pts[nout, d] = 0.5 * (sx[d] + ex[d])
+                elif point == 1:
+                    out_pts[nout, d] = sx[d]
+                else:
+                    out_pts[nout, d] = ex[d]
+            out_act[nout] = a
+            nout += 1
+        ncar = 0
+        nr = 0
+        npath = 0
+        is_open = False
+    # carry the open path's runs of this chunk
+    if car_open and t_all > 0:  # the carried run went on through the chunk
+        for d in range(dim):
+            p_end[npath, d] = nobs[t_all - 1, d]
+    rs[nr] = t_all
+    for k in range(nr):
+        s0 = rs[k]
+        m = ncar + k
+        for d in range(dim):
+            p_start[m, d] = obs[s0, d]
+            p_end[m, d] = nobs[rs[k + 1] - 1, d]
+        p_act[m] = act[s0]
+        p_row[m] = row[s0]
+    if is_open:
+        npath = ncar + nr - 1
+        has_open = 1
+    else:
+        npath = 0
+        has_open = 0
+    state[S_NPATH], state[S_OPEN], state[S_QUEUED] = npath, has_open, nout
+    if mode[M_VOTE] == 0:
+        return 0
+    # block votes of the queued points, in order (BlockVotes.add batch by batch): counts and
+    # crossings as they come; at a batch's end its coordinate sums, taken in vote order apart
+    # (like the twin's bincount), are added to the groups'
+    batch, need, blocks, n_actions = mode[M_BATCH], mode[M_NEED], mode[M_BLOCKS], mode[M_ACTIONS]
+    voted, serial, n_cross = state[S_VOTED], state[S_SERIAL], state[S_CROSSED]
+    stop = 0
+    while voted < nout:
+        flat = 0
+        for d in range(dim):
+            c = int(_floor_block(out_pts[voted, d] - blow[d], bhigh[d] - blow[d], blocks,
+                                 recip[dim + d]))
+            c = min(max(c, 0), blocks - 1)
+            flat = flat * blocks + c
+        g = flat * n_actions + out_act[voted]
+        out_grp[voted] = g
+        count[g] += 1
+        if count[g] == need:
+            crossed[g] = serial
+            n_cross += 1
+        serial += 1
+        voted += 1
+        if voted < batch:
+            continue
+        # the batch is complete: its sums join the groups', its points leave the queue
+        for m in range(batch):
+            g = out_grp[m]
+            for d in range(dim):
+                tmp[g, d] += out_pts[m, d]
+        for m in range(batch):  # a group's later turns add 0.0 (sums are never -0.0)
+            g = out_grp[m]
+            for d in range(dim):
+                sums[g, d] += tmp[g, d]
+                tmp[g, d] = 0.0
+        for m in range(nout - batch):
+            for d in range(dim):
+                out_pts[m, d] = out_pts[m + batch, d]
+            out_act[m] = out_act[m + batch]
+        nout -= batch
+        voted = 0
+        if n_cross > 0:
+            n_cross = 0
+            stop = 1
+            break
+    state[S_QUEUED], state[S_VOTED], state[S_SERIAL], state[S_CROSSED] = (nout, voted, serial,
+                                                                          n_cross)
+    return stop
+
+
+class StvPipe:
+    """Compiled STV extraction ("path" runs) with the addition method's acceptance, from a
+    per-turn trace fed chunk by chunk, into a queue of accepted (point, action) pairs; and,
+    when voting is on, Model II's block votes of the queued points, batch by batch.
+
+    Carried state: the runs of the open path (the last one possibly still open) with their
+    start, end, action and start row. ``feed`` takes one chunk and the acceptance in force
+    (scope "final" or "path"; the reference filter on or off, against ``sites``) and appends
+    each accepted STV's representative point (mid | start | end) and action to the queue, in
+    the order the twin produces them. ``pop(b)`` takes the first b queued pairs.
+
+    Voting (``votes`` a :class:`vqe.adapt.blocks.BlockVotes`, ``vote=True`` in ``feed``): the
+    queued points are voted in order, as ``votes.add`` would vote each batch of ``batch``; a
+    complete batch leaves the queue. A batch in which no group passed the threshold has no
+    candidate (every group over it was cleared when the previous batch was evaluated), so its
+    grouping would do nothing and is skipped; ``feed`` returns True at the end of a batch that
+    has candidates, for the caller to evaluate them, and the caller calls ``feed`` again with
+    an empty trace to go on voting the rest of the queue.
+    """
+
+    def __init__(self, dim: int, low, high, temp_n: int, point: str = "mid", votes=None,
+                 batch: int = 1):
+        self.dim = int(dim)
+        self.low = np.ascontiguousarray(low, np.float64)
+        self.width = (np.asarray(high, np.float64) - self.low) / int(temp_n)
+        self.mode = np.zeros(9, np.int64)
+        self.mode[M_POINT], self.mode[M_TEMP_N], self.mode[M_BATCH] = (POINT_CODES[point],
+                                                                       int(temp_n), int(batch))
+        self.state = np.zeros(6, np.int64)
+        self.votes = votes
+        recip = [1.0 / self.width]
+        if votes is not None:
+            self.mode[M_NEED] = int(np.floor(votes.threshold)) + 1
+            self.mode[M_BLOCKS], self.mode[M_ACTIONS] = votes.blocks, votes.n_actions
+            self._tmp = np.zeros((votes.count.shape[0], self.dim))
+            self._varrays = (votes.low, votes.high, votes.count, votes.sums, votes.crossed)
+            recip.append(votes.blocks / (votes.high - votes.low))
+        else:
+            self._tmp = np.zeros((0, self.dim))
+            z = np.zeros(0, np.int64)
+            self._varrays = (self.low, self.low, z, self._tmp, z)
+            recip.append(np.zeros(self.dim))
+        self._recip = np.concatenate(recip)
+        self._path(64)
+        self._queue(1024)
+
+    def _path(self, cap: int) -> None:
+        """(Re)allocate the path buffers with room for cap runs, keeping the carried ones."""
+        n = int(self.state[S_NPATH]) + 1
+        old = getattr(self, "p_act", None)
+        new = (np.empty((cap, self.dim)), np.empty((cap, self.dim)), np.empty(cap, np.int64),
+               np.empty(cap, np.int64))
+        if old is not None:
+            for a, b in zip(new, (self.p_start, self.p_end, self.p_act, self.p_row),
+                            strict=True):
+                a[:n] = b[:n]
+        self.p_start, self.p_end, self.p_act, self.p_row = new
+
+    def _queue(self, cap: int) -> None:
+        n = int(self.state[S_QUEUED])
+        pts, act, grp = np.empty((cap, self.dim)), np.empty(cap, np.int64), np.empty(cap,
+                                                                                   np.int64)
+        if n:
+            pts[:n], act[:n], grp[:n] = self.pts[:n], self.act[:n], self.grp[:n]
+        self.pts, self.act, self.grp = pts, act, grp
+
+    def __len__(self) -> int:
+        return int(self.state[S_QUEUED])
+
+    def feed(self, trace, sites: np.ndarray, scope_final: bool = False,
+             use_filter: bool = False, vote: bool = False) -> bool:
+        """Queue one chunk's accepted STVs (trace: the five C-contiguous trace arrays, or
+        None), then vote if asked; True when a batch with candidates was just voted."""
+        if trace is None:
+            trace = self._empty_trace()
+        obs, nobs, act, event, row = trace
+        t = act.shape[0]
+        if t == 0 and not vote:
+            return False
+        self.make_room(t)
+        self.set_mode(scope_final, use_filter, vote)
+        self.sync_in()
+        blow, bhigh, count, sums, crossed = self._varrays
+        stop = _pipe(obs, nobs, act, event, row, self.p_start, self.p_end, self.p_act,
+                     self.p_row, self.state, self.mode, self.low, self.width, sites, self.pts,
+                     self.act, blow, bhigh, count, sums, crossed, self._tmp, self.grp,
+                     self._recip)
+        self.sync_out()
+        return bool(stop)
+
+    def make_room(self, t: int) -> None:
+        """Room in the buffers for a chunk of t turns."""
+        need = int(self.state[S_NPATH]) + t + 1
+        if need > self.p_act.shape[0]:
+            self._path(max(need, 2 * self.p_act.shape[0]))
+        need += int(self.state[S_QUEUED])
+        if need > self.act.shape[0]:
+            self._queue(max(need, 2 * self.act.shape[0]))
+
+    def set_mode(self, scope_final: bool, use_filter: bool, vote: bool) -> None:
+        m = self.mode
+        m[M_FINAL], m[M_FILTER], m[M_VOTE] = int(scope_final), int(use_filter), int(vote)
+
+    def sync_in(self) -> None:
+        """The votes' serial into the pipe's state (before compiled voting)."""
+        if self.votes is not None:
+            self.state[S_SERIAL] = self.votes.serial
+
+    def sync_out(self) -> None:
+        if self.votes is not None:
+            self.votes.serial = int(self.state[S_SERIAL])
+
+    def arrays(self) -> tuple:
+        """Every array of the pipe, in ``_pipe``'s argument order (trace, sites left out)."""
+        return (self.p_start, self.p_end, self.p_act, self.p_row, self.state, self.mode,
+                self.low, self.width, self.pts, self.act, *self._varrays, self._tmp, self.grp,
+                self._recip)
+
+    def _empty_trace(self):
+        if not hasattr(self, "_empty"):
+            z = np.zeros(0, np.int64)
+            self._empty = (np.zeros((0, self.dim)), np.zeros((0, self.dim)), z,
+                           np.zeros(0, np.int8), z)
+        return self._empty
+
+    def pop(self, b: int) -> tuple[np.ndarray, np.ndarray]:
+        """The first b queued (points (b, D), actions (b,)), removed from the queue (none of
+        them voted yet)."""
+        if self.state[S_VOTED]:
+            raise RuntimeError("StvPipe.pop: the queue's head is being voted")
+        n = int(self.state[S_QUEUED])
+        pts, act = self.pts[:b].copy(), self.act[:b].copy()
+        self.pts[: n - b] = self.pts[b:n]
+        self.act[: n - b] = self.act[b:n]
+        self.state[S_QUEUED] = n - b
+        return pts, act
+
+    def remap_rows(self, old_to_new: np.ndarray) -> None:
+        """Rename the carried runs' start rows after a site-set change (-1: removed)."""
+        n = int(self.state[S_NPATH]) + int(self.state[S_OPEN])
+        if n:
+            r = self.p_row[:n]
+            self.p_row[:n] = np.where(r >= 0, np.asarray(old_to_new)[np.maximum(r, 0)], -1)
+
+
+# ---------------------------------------------------------------- block votes
+@njit(cache=True)
+def votes_add(points, actions, low, high, blocks, n_actions, need, serial, count, sums,
+              crossed, tmp):
+    """BlockVotes.add in one pass: counts, coordinate sums (the batch summed apart in vote
+    order, then added, like the twin's bincount) and the serial of the vote at which a group
+    reached ``need``. tmp: (groups, D) zeros, left zeroed."""
+    dim = points.shape[1]
+    n = points.shape[0]
+    groups = np.empty(n, np.int64)
+    for i in range(n):
+        flat = 0
+        for d in range(dim):
+            c = int(np.floor((points[i, d] - low[d]) / (high[d] - low[d]) * blocks))
+            c = min(max(c, 0), blocks - 1)
+            flat = flat * blocks + c
+        g = flat * n_actions + actions[i]
+        groups[i] = g
+        for d in range(dim):
+            tmp[g, d] += points[i, d]
+        count[g] += 1
+        if count[g] == need:
+            crossed[g] = serial + i
+    flushed = np.zeros(count.shape[0], np.bool_)
+    for i in range(n):
+        g = groups[i]
+        if not flushed[g]:
+            flushed[g] = True
+            for d in range(dim):
+                sums[g, d] += tmp[g, d]
+                tmp[g, d] = 0.0
+
+
+# ---------------------------------------------------------------- LBG
+# Assignments keep Hamerly's bounds per input: u >= distance to its QV, l <= distance to every
+# other QV (both moved by the QVs' displacements). An input whose u is below its l, by a
+# relative margin far above rounding, provably keeps its QV -- the one the twin's full argmin
+# (ties -> lowest index) finds -- and is not rescanned; any other input gets the twin's scan.
+# The labels, hence every centroid sum (taken over all inputs in input order), are the twin's.
+_HI, _LO = 1.0 + 1e-9, 1.0 - 1e-9
+
+
+@njit(cache=True)
+def assign(points, codebook, labels, u, l):
+    """Nearest QV of each input (ties -> lowest index) into ``labels``, with the bounds u, l
+    kept up to date; returns (per-QV squared error, counts) like ``group_error`` / bincount.
+    Fresh bounds: labels 0, u = inf, l = 0 (every input scanned)."""
+    _labels(points, codebook, labels, u, l)
+    n, dim = points.shape
+    k = codebook.shape[0]
+    err = np.zeros(k)
+    counts = np.zeros(k, np.int64)
+    for i in range(n):
+        j = labels[i]
+        s = 0.0
+        for d in range(dim):
+            diff = points[i, d] - codebook[j, d]
+            s += diff * diff
+        err[j] += s
+        counts[j] += 1
+    return err, counts
+
+
+@njit(cache=True)
+def _labels(points, codebook, labels, u, l):
+    """The assignment step of :func:`assign`."""
+    n, dim = points.shape
+    k = codebook.shape[0]
+    for i in range(n):
+        if u[i] * _HI < l[i] * _LO:
+            continue
+        s = 0.0
+        for d in range(dim):
+            diff = points[i, d] - codebook[labels[i], d]
+            s += diff * diff
+        u[i] = math.sqrt(s)
+        if u[i] * _HI < l[i] * _LO:
+            continue
+        best = np.inf
+        second = np.inf
+        bi = 0
+        if dim == 2:  # the models' case, written out (0.0 + a + b == a + b: same sums)
+            x0, x1 = points[i, 0], points[i, 1]
+            for j in range(k):
+                d0 = x0 - codebook[j, 0]
+                d1 = x1 - codebook[j, 1]
+                s = d0 * d0 + d1 * d1
+                if s < second:
+                    if s < best:
+                        second = best
+                        best = s
+                        bi = j
+                    else:
+                        second = s
+        else:
+            for j in range(k):
+                s = 0.0
+                for d in range(dim):
+                    diff = points[i, d] - codebook[j, d]
+                    s += diff * diff
+                if s < best:
+                    second = best
+                    best = s
+                    bi = j
+                elif s < second:
+                    second = s
+        labels[i] = bi
+        u[i] = math.sqrt(best)
+        l[i] = math.sqrt(second)
+
+
+@njit(cache=True)
+def refine(points, codebook, scale, threshold, max_iter, step, labels, u, l):
+    """lbg._refine_reference compiled: assign / move until the relative movement is below
+    threshold. labels, u, l: the inputs' assignment state (see :func:`assign`), kept."""
+    n, dim = points.shape
+    k = codebook.shape[0]
+    cb = codebook.copy()
+    sums = np.empty((k, dim))
+    counts = np.empty(k, np.int64)
+    shift = np.empty(k)
+    movement = np.inf
+    it = 0
+    while it < max_iter:
+        _labels(points, cb, labels, u, l)
+        sums[:] = 0.0
+        counts[:] = 0
+        for i in range(n):
+            j = labels[i]
+            counts[j] += 1
+            for d in range(dim):
+                sums[j, d] += points[i, d]
+        top = 0.0
+        for j in range(k):
+            m2 = 0.0
+            s2 = 0.0
+            for d in range(dim):
+                target = sums[j, d] / counts[j] if counts[j] > 0 else cb[j, d]
+                moved = step * (target - cb[j, d])
+                new = cb[j, d] + moved
+                m2 += moved * moved
+                s2 += (new - cb[j, d]) * (new - cb[j, d])
+                cb[j, d] = new
+            top = max(top, math.sqrt(m2))
+            shift[j] = math.sqrt(s2) * _HI
+        # the bounds follow the QVs' displacements (l by the largest other displacement)
+        j1 = 0
+        for j in range(1, k):
+            if shift[j] > shift[j1]:
+                j1 = j
+        s1, s2 = shift[j1], 0.0
+        for j in range(k):
+            if j != j1:
+                s2 = max(s2, shift[j])
+        for i in range(n):
+            j = labels[i]
+            u[i] += shift[j]
+            l[i] -= s2 if j == j1 else s1
+        it += 1
+        movement = top / scale
+        if movement < threshold:
+            break
+    return cb, movement, it
+
+
+@njit(cache=True)
+def split_bounds(points, codebook, worst, shift, labels, u, l):
+    """The bounds after a split: QV ``worst`` moved by at most ``shift``, a new QV appended
+    (the last row of ``codebook``) whose exact distance caps every l."""
+    n, dim = points.shape
+    new = codebook.shape[0] - 1
+    for i in range(n):
+        if labels[i] == worst:
+            u[i] += shift
+        else:
+            l[i] -= shift
+        s = 0.0
+        for d in range(dim):
+            diff = points[i, d] - codebook[new, d]
+            s += diff * diff
+        l[i] = min(l[i], math.sqrt(s))
+
+
+# ---------------------------------------------------------------- nearest site (brute force)
+@njit(cache=True)
+def nearest_sites(points, sites):
+    """(P,) index of the nearest site of each point (exact; ties -> lowest index).
+
+    Sites are swept in order of their first coordinate outward from the point's, until the
+    first coordinate's squared gap alone (the first term of every distance sum) exceeds the
+    best distance so far: a site beyond cannot be nearer, nor tie."""
+    n, dim = points.shape
+    m = sites.shape[0]
+    out = np.zeros(n, np.int64)
+    if m == 0:
+        return out
+    order = np.argsort(sites[:, 0], kind="mergesort")
+    xs = sites[order, 0]
+    for i in range(n):
+        x0 = points[i, 0]
+        best = np.inf
+        bi = m
+        start = np.searchsorted(xs, x0)
+        for side in range(2):
+            r = start if side == 0 else start - 1
+            while 0 <= r < m:
+                j = order[r]
+                diff = x0 - sites[j, 0]
+                s = diff * diff
+                if s > best:
+                    break
+                for d in range(1, dim):
+                    diff = points[i, d] - sites[j, d]
+                    s += diff * diff
+                if s < best or (s == best and j < bi):
+                    best = s
+                    bi = j
+                r = r + 1 if side == 0 else r - 1
+        out[i] = bi
+    return out
+
+
+@njit(cache=True)
+def min_pair_sq(sites):
+    """Smallest squared distance between two distinct rows (inf for fewer than two); the
+    squared distances as the twin's broadcast sum."""
+    n, dim = sites.shape
+    best = np.inf
+    for i in range(n):
+        for j in range(n):
+            if j == i:
+                continue
+            s = 0.0
+            for d in range(dim):
+                diff = sites[i, d] - sites[j, d]
+                s += diff * diff
+            if s < best:
+                best = s
+    return best
+
+
+# ---------------------------------------------------------------- the chunk loop
+# reasons drive() returns to Python
+R_TURNS, R_GROUP, R_MERGE, R_ROOM = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def drive(ctl, world, wp, geo, lp, policy, st, rng, pos, clock, counts, trace, pipe, greedy,
+          since):
+    """The chunk loop of an adaptive trial: chunks of ``store.adapt.chunk`` turns back to back,
+    each the turn kernel (``vqe.kernels.turns.run_turns``, with a trace) followed by what the
+    controllers do with a chunk that cannot change the site set -- the STV pipe (extraction,
+    acceptance, Model II's block votes), the integration method's greedy tracker
+    (``GreedyTracker.update``) and its round clock -- until the first chunk end at which a
+    controller has something to decide:
+
+    - ``R_GROUP``: a grouping is due (a batch with candidates was voted, or a batch is queued
+      for the first stage / LBG);
+    - ``R_MERGE``: a merge round is due (integration, addition stopped, round time reached);
+    - ``R_ROOM``: the pipe's buffers need room before the next chunk (nothing ran);
+    - ``R_TURNS``: the turns asked for are done.
+
+    Chunk boundaries, the order of every step and the arrays are those of the Python loop
+    (``AdaptiveRun.run_episode_reference`` with the controllers' ``observe``), the reference;
+    the tests hold the two to the same trial results. It saves the per-chunk Python work (tens
+    of microseconds, as much as the chunk's turns). world, wp, geo, lp, policy, rng, pos, clock:
+    the TrialRunner's; st: its StoreArrays (a fixed VQE set); counts: int64[2] += (rewards,
+    wall hits); trace: the five chunk-sized trace arrays; pipe: ``StvPipe.arrays()``; greedy,
+    since: the GreedyTracker's arrays (one per row; unused without integration).
+
+    ``ctl`` (int64): [0] chunk, [1] turns left (updated), [2] next merge round turn (updated),
+    [3] merge_every, [4] integration 0/1, [5] addition stopped 0/1, [6] reason (out),
+    [7] turns run (out).
+    """
+    obs, nobs, act, event, row = trace
+    (p_start, p_end, p_act, p_row, state, mode, low, width, pts, qact, blow, bhigh, vcount,
+     vsums, vcrossed, tmp, qgrp, recip) = pipe
+    chunk, left = ctl[0], ctl[1]
+    integration, add_done = ctl[4] == 1, ctl[5] == 1
+    q = st.q
+    n_actions = q.shape[1]
+    ran = 0
+    reason = R_TURNS
+    while left > 0:
+        k = min(chunk, left)
+        if not add_done:
+            need = state[S_NPATH] + k + 1
+            if need > p_act.shape[0] or need + state[S_QUEUED] > qact.shape[0]:
+                reason = R_ROOM
+                break
+        run_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits, st.lo,
+                  st.inv_w, st.n, st.keys, st.table, st.sites, st.origin, st.stage, st.glo,
+                  st.gh, st.ginv, st.gdims, st.gstride, st.head, st.nxt, st.cstart, st.cand,
+                  st.params, rng, pos, clock, counts, obs[:k], nobs[:k], act[:k], event[:k],
+                  row[:k])
+        left -= k
+        ran += k
+        turn = clock[0]
+        n = st.count[0]
+        if integration:  # GreedyTracker.update: argmax (ties -> lowest), dated to this end
+            for i in range(n):
+                g = 0
+                for b in range(1, n_actions):
+                    if q[i, b] > q[i, g]:
+                        g = b
+                if g != greedy[i]:
+                    since[i] = turn
+                greedy[i] = g
+        if not add_done:
+            stop = _pipe(obs[:k], nobs[:k], act[:k], event[:k], row[:k], p_start, p_end, p_act,
+                         p_row, state, mode, low, width, st.sites[:n], pts, qact, blow, bhigh,
+                         vcount, vsums, vcrossed, tmp, qgrp, recip)
+            if stop == 1 or (mode[M_VOTE] == 0 and state[S_QUEUED] >= mode[M_BATCH]):
+                reason = R_GROUP
+                break
+        if integration and turn >= ctl[2]:
+            if add_done:
+                reason = R_MERGE
+                break
+            ctl[2] = (turn // ctl[3] + 1) * ctl[3]
+    ctl[1] = left
+    ctl[6] = reason
+    ctl[7] = ran
+
+
+def empty_tracker() -> tuple[np.ndarray, np.ndarray]:
+    """Stand-ins for the tracker arrays of :func:`drive` without integration."""
+    z = np.zeros(0, np.int64)
+    return z, z.copy()

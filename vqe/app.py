@@ -1,0 +1,160 @@
+"""``python -m vqe``: the Hydra app. One configuration (all its trials), or a sweep with ``-m``.
+
+    python -m vqe store=vqe store.n=20 env=model1 trials=3
+    python -m vqe -m +experiment=ch5_m2_rotation               # the whole thesis sweep
+    python -m vqe -m +experiment=ch5_m2_rotation budget=quick  # its reduced budget and grid
+    python -m vqe -m +experiment=ch5_m1_noise store.n=10,20 launcher.backend=dask \\
+        launcher.address=tcp://HOST:8786
+
+Both modes go through the same driver (vqe.sweep) and write the same records under
+``results_dir``. Errors a user can cause (an unknown key or experiment, a wrong type, a value out
+of range) are reported before anything is written, as one line on stderr naming the key, with
+exit status 2. Failed trials (or MLflow errors) give exit status 1 after a summary.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import sys
+from pathlib import Path
+
+from hydra.core.config_store import ConfigStore
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from vqe.config import ConfigError, RunConfig
+
+CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+EXIT_FAILED = 1  # some trials failed (recorded as such); the rest of the sweep ran
+EXIT_CONFIG = 2  # the configuration is wrong; nothing ran, nothing was written
+EXIT_INTERRUPTED = 130  # Ctrl-C
+
+
+def register() -> None:
+    """Put the typed schema in Hydra's ConfigStore as ``schema`` (conf/config.yaml's defaults)."""
+    ConfigStore.instance().store(name="schema", node=RunConfig)
+
+
+class InvalidConfig(BaseException):  # noqa: N818 - BaseException: Hydra swallows Exception
+    """Raised from a Hydra callback, where an ``Exception`` would only become a warning."""
+
+    def __init__(self, err: BaseException) -> None:
+        super().__init__(str(err))
+        self.err = err
+
+
+class ValidateCallback(Callback):
+    """Range checks (vqe.config.validate) on the composed config before Hydra writes anything.
+    In a sweep, every point is checked again by the launcher before the first trial runs."""
+
+    def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        from vqe.sweep.compose import to_run_config
+
+        try:
+            to_run_config(config)
+        except _config_errors() as err:
+            raise InvalidConfig(err) from err
+
+    def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
+        self.on_run_start(config)
+
+
+def task(cfg: DictConfig) -> None:
+    """Hydra's task function for a single run: the one point through the sweep driver."""
+    from hydra.core.hydra_config import HydraConfig
+
+    from vqe.sweep.compose import to_run_config
+    from vqe.sweep.driver import SweepFailed, run_sweep
+    from vqe.sweep.hydra_launch import report
+    from vqe.sweep.points import Point
+    from vqe.sweep.work import DEFAULT_TRIAL_FN
+
+    hc = HydraConfig.get()
+    point = Point(to_run_config(cfg), tuple(hc.overrides.task))
+    summary = run_sweep([point], trial_fn=hc.launcher.get("trial_fn", DEFAULT_TRIAL_FN))
+    report(summary)
+    if not summary.success:
+        raise SweepFailed(summary)
+
+
+def _allowed_keys(err) -> str:
+    cls = getattr(err, "object_type", None)
+    if cls is not None and dataclasses.is_dataclass(cls):
+        return ": allowed keys are " + ", ".join(f.name for f in dataclasses.fields(cls))
+    return ""
+
+
+def error_line(err: BaseException) -> str:
+    """One line naming the key (or group) at fault and what is allowed."""
+    from hydra.errors import MissingConfigException, OverrideParseException
+    from omegaconf.errors import (
+        ConfigAttributeError,
+        ConfigKeyError,
+        OmegaConfBaseException,
+        ValidationError,
+    )
+
+    if isinstance(err, ConfigError):
+        return str(err)
+    if isinstance(err, MissingConfigException):
+        missing = err.missing_cfg_file or ""
+        group, _, name = missing.rpartition("/")
+        if err.options and group:
+            return f"unknown {group} {name!r}: available " + ", ".join(sorted(err.options))
+        return str(err).strip().splitlines()[0]
+    if "Could not override 'experiment'" in str(err):
+        return "experiment: select one with +experiment=<id> (ids: conf/experiment/)"
+    if isinstance(err, OverrideParseException):
+        return str(err).strip().splitlines()[0]
+    cause = err if isinstance(err, OmegaConfBaseException) else err.__cause__
+    if isinstance(cause, OmegaConfBaseException):
+        key = cause.full_key or "?"
+        msg = str(getattr(cause, "msg", cause)).strip().splitlines()[0]
+        if isinstance(cause, ConfigKeyError | ConfigAttributeError):
+            return f"unknown key {key!r}{_allowed_keys(cause)}"
+        if isinstance(cause, ValidationError):
+            return f"{key}: {msg}"
+        return f"{key}: {msg}"
+    text = [t.strip() for t in str(err).strip().splitlines() if t.strip()]
+    if len(text) >= 2 and text[0].endswith("composing config:"):  # OmegaConf's cause, inlined
+        where = text[0].split(":", 1)[0]
+        return f"{where}: {text[1]}"
+    return text[0] if text else type(err).__name__
+
+
+def _config_errors() -> tuple[type[BaseException], ...]:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    return (ConfigError, HydraException, OmegaConfBaseException)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the app on ``argv`` (default: the command line); return the exit status."""
+    import hydra
+
+    from vqe.sweep.driver import SweepFailed
+
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # let errors reach the one-line edge below
+    register()
+    if argv is not None:
+        sys.argv = [sys.argv[0], *argv]
+    entry = hydra.main(config_path=CONF_DIR, config_name="config", version_base="1.3")(task)
+    try:
+        entry()
+    except SweepFailed as err:
+        print(f"vqe: {err.summary.failed} trials failed, "
+              f"{len(err.summary.tracking_errors)} MLflow errors (summary above)", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("vqe: interrupted; finished trials are recorded: run the same command to resume",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except InvalidConfig as err:
+        print(f"vqe: error: {error_line(err.err)}", file=sys.stderr)
+        return EXIT_CONFIG
+    except _config_errors() as err:
+        print(f"vqe: error: {error_line(err)}", file=sys.stderr)
+        return EXIT_CONFIG
+    return 0

@@ -1,0 +1,1 @@
+"""Run records: the Parquet schema and writer, snapshots, MLflow logging (driver only)."""

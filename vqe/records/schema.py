@@ -1,0 +1,134 @@
+"""The Parquet schema of the run records: one row per (trial, episode) of one sweep point.
+
+Columns, in order:
+
+- core: ``experiment, run_key, trial, seed, episode, rewards, wall_hits, n_states, store_bytes,
+  seconds, status, message`` (``seed`` is the trial's derived 64-bit seed, see vqe.seeding;
+  ``seconds`` is wall-clock per episode, the only non-deterministic column);
+- parameters: every hashed leaf of the resolved configuration as its dotted key (``store.n``,
+  ``env.n_actions``, ``learner.epsilon``, ...), so every swept parameter is a column. Two are
+  renamed: the sweep's base seed (config ``seed``) is ``sweep_seed`` (``seed`` is the trial's),
+  and ``budget.name`` is ``budget`` (thesis | quick);
+- extras: ``extra.<name>`` for each per-episode array of ``TrialResult.extra`` (e.g. merges).
+
+A trial that did not produce episodes (``status`` ``failed`` or ``refused``) is one row with a
+null ``episode`` and null metrics; ``message`` holds the one-line error.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from vqe.records.keys import param_types
+from vqe.result import EPISODE_COLUMNS
+
+STATUS_OK = "ok"  # the trial ran; one row per episode
+STATUS_REFUSED = "refused"  # the value store refused to allocate (MemoryBudgetError): a result
+STATUS_FAILED = "failed"  # the trial raised (or its worker died); recomputed by the next run
+DONE_STATUSES = frozenset({STATUS_OK, STATUS_REFUSED})  # deterministic outcomes: never rerun
+
+SCHEMA_VERSION = "1"
+META_RUN_KEY = b"vqe.run_key"
+META_CONFIG = b"vqe.config"  # canonical JSON of the hashed parameters
+META_SWEPT = b"vqe.swept"  # JSON list of the dotted keys the sweep varied or set
+META_VERSION = b"vqe.schema_version"
+
+_ARROW = {int: pa.int64(), float: pa.float64(), str: pa.string(), bool: pa.bool_()}
+
+CORE_FIELDS = [
+    pa.field("experiment", pa.string(), nullable=False),
+    pa.field("run_key", pa.string(), nullable=False),
+    pa.field("trial", pa.int32(), nullable=False),
+    pa.field("seed", pa.uint64(), nullable=False),
+    pa.field("episode", pa.int32()),
+    pa.field("rewards", pa.int64()),
+    pa.field("wall_hits", pa.int64()),
+    pa.field("n_states", pa.int64()),
+    pa.field("store_bytes", pa.int64()),
+    pa.field("seconds", pa.float64()),
+    pa.field("status", pa.string(), nullable=False),
+    pa.field("message", pa.string(), nullable=False),
+]
+CORE_NAMES = [f.name for f in CORE_FIELDS]
+METRIC_NAMES = [n for n in EPISODE_COLUMNS if n != "episode"]
+
+
+RENAMED = {"seed": "sweep_seed", "budget.name": "budget"}
+
+
+def param_column(dotted: str) -> str:
+    """The Parquet column of a hashed config key (see RENAMED)."""
+    return RENAMED.get(dotted, dotted)
+
+
+@functools.cache
+def _param_fields() -> tuple[pa.Field, ...]:
+    fields = [
+        pa.field(param_column(k), _ARROW[t], nullable=False)
+        for k, t in param_types().items()
+        if k != "experiment"
+    ]
+    return tuple(sorted(fields, key=lambda f: f.name))
+
+
+def param_fields() -> list[pa.Field]:
+    """One typed field per hashed config leaf (``experiment`` is already a core column)."""
+    return list(_param_fields())
+
+
+def schema(extra: dict[str, np.dtype] | None = None, metadata: dict | None = None) -> pa.Schema:
+    """Core + parameter + ``extra.<name>`` fields (extras sorted by name)."""
+    fields = CORE_FIELDS + param_fields()
+    for name in sorted(extra or {}):
+        fields.append(pa.field(f"extra.{name}", pa.from_numpy_dtype(np.dtype(extra[name]))))
+    return pa.schema(fields, metadata=metadata)
+
+
+def trial_table(
+    *,
+    experiment: str,
+    run_key: str,
+    params: dict[str, Any],
+    trial: int,
+    seed: int,
+    status: str,
+    message: str = "",
+    episodes: dict[str, np.ndarray] | None = None,
+    extra: dict[str, np.ndarray] | None = None,
+) -> pa.Table:
+    """The rows of one trial. ``episodes`` maps EPISODE_COLUMNS to equal-length arrays (ok);
+    for a failed or refused trial it is None and the trial is one row with null metrics."""
+    extra = extra or {}
+    n = len(episodes["episode"]) if episodes is not None else 1
+    sch = schema({k: np.asarray(v).dtype for k, v in extra.items()})
+    cols: dict[str, pa.Array] = {
+        "experiment": pa.array([experiment] * n, pa.string()),
+        "run_key": pa.array([run_key] * n, pa.string()),
+        "trial": pa.array(np.full(n, trial, np.int32)),
+        "seed": pa.array(np.full(n, seed, np.uint64)),
+        "status": pa.array([status] * n, pa.string()),
+        "message": pa.array([message] * n, pa.string()),
+    }
+    for name in ["episode", *METRIC_NAMES]:
+        typ = sch.field(name).type
+        if episodes is None:
+            cols[name] = pa.nulls(n, typ)
+        else:
+            values = np.asarray(episodes[name])
+            if len(values) != n:
+                raise ValueError(f"episode column {name} has {len(values)} rows, expected {n}")
+            cols[name] = pa.array(values.astype(typ.to_pandas_dtype(), copy=False), typ)
+    for dotted in params:
+        if dotted != "experiment":
+            name = param_column(dotted)
+            cols[name] = pa.array([params[dotted]] * n, sch.field(name).type)
+    for name, values in extra.items():
+        typ = sch.field(f"extra.{name}").type
+        cols[f"extra.{name}"] = (
+            pa.nulls(n, typ) if episodes is None else pa.array(np.asarray(values), typ)
+        )
+    return pa.Table.from_arrays([cols[f.name] for f in sch], schema=sch)

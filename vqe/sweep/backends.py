@@ -1,0 +1,163 @@
+"""Where trials run: a common "submit, then collect whatever finished" face over three engines.
+
+- ``serial``: in the driver process, one at a time (tests, debugging);
+- ``loky``: joblib's loky process pool on this machine, ``n_jobs`` workers (-1: every core);
+- ``dask``: a Dask distributed cluster at ``address`` (``tcp://HOST:PORT``); its workers must have
+  the same ``vqe`` installed (and, for real runs, the same pinned environment).
+
+Every engine runs the same :func:`vqe.sweep.work.execute`, so records do not depend on the
+engine. A task whose worker died comes back as the exception instead of an Outcome.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+from collections.abc import Callable
+from typing import Any
+
+from vqe.config import ConfigError
+
+BACKENDS = ("loky", "dask", "serial")
+
+
+class Pool:
+    """Submit tasks by id; :meth:`collect` returns ``[(task_id, value or exception)]``."""
+
+    capacity: int = 1  # tasks worth keeping in flight
+    workers: int = 1  # parallel workers (the "cores" of the overhead benchmark)
+    name: str = ""
+    # True if an exception comes back only for the task that caused it. A loky pool breaks as
+    # a whole when one worker dies (every task in flight fails), so the driver reruns those
+    # tasks one at a time to find the culprit; Dask retries bystanders itself (KilledWorker).
+    isolates_failures: bool = True
+
+    def submit(self, task_id: int, fn: Callable, *args: Any) -> None:
+        raise NotImplementedError
+
+    def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+
+class SerialPool(Pool):
+    name = "serial"
+
+    def __init__(self) -> None:
+        self._done: list[tuple[int, Any]] = []
+
+    def submit(self, task_id: int, fn: Callable, *args: Any) -> None:
+        try:
+            self._done.append((task_id, fn(*args)))
+        except Exception as err:  # noqa: BLE001 - mirrors a pool returning the error
+            self._done.append((task_id, err))
+
+    def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
+        done, self._done = self._done, []
+        return done
+
+
+class LokyPool(Pool):
+    name = "loky"
+    isolates_failures = False
+
+    def __init__(self, n_jobs: int) -> None:
+        import joblib
+
+        self.workers = joblib.cpu_count() if n_jobs in (-1, 0) else max(1, int(n_jobs))
+        if n_jobs < -1:
+            self.workers = max(1, joblib.cpu_count() + 1 + n_jobs)
+        self.capacity = 2 * self.workers
+        self._futures: dict[cf.Future, int] = {}
+
+    def _executor(self):
+        from joblib.externals.loky import get_reusable_executor
+
+        # Returns the running pool, or a fresh one if a worker death broke it.
+        return get_reusable_executor(max_workers=self.workers, timeout=60)
+
+    def submit(self, task_id: int, fn: Callable, *args: Any) -> None:
+        self._futures[self._executor().submit(fn, *args)] = task_id
+
+    def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
+        if not self._futures:
+            return []
+        done, _ = cf.wait(list(self._futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
+        out = []
+        for fut in done:
+            task_id = self._futures.pop(fut)
+            err = fut.exception()
+            out.append((task_id, err if err is not None else fut.result()))
+        return out
+
+
+class DaskPool(Pool):
+    name = "dask"
+
+    def __init__(self, address: str) -> None:
+        from distributed import Client
+
+        if not address:
+            raise ConfigError("launcher.address: required for launcher.backend=dask "
+                              "(tcp://HOST:PORT of the scheduler)")
+        try:
+            self.client = Client(address, set_as_default=False, timeout="20s")
+        except OSError as err:
+            raise ConfigError(f"launcher.address={address!r}: cannot reach the Dask "
+                              f"scheduler ({err})") from err
+        self.workers = max(1, sum(self.client.nthreads().values()))
+        self.capacity = 2 * self.workers
+        self._futures: dict[Any, int] = {}
+
+    def submit(self, task_id: int, fn: Callable, *args: Any) -> None:
+        # pure=False: a fresh random key per task, so two sweeps on one cluster never share one.
+        self._futures[self.client.submit(fn, *args, pure=False)] = task_id
+
+    def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
+        from distributed import wait
+
+        if not self._futures:
+            return []
+        try:
+            with self.client.as_current():  # not the process's default client
+                done, _ = wait(list(self._futures), timeout=timeout,
+                               return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            return []
+        out = []
+        for fut in done:
+            task_id = self._futures.pop(fut)
+            if fut.status == "finished":
+                out.append((task_id, fut.result()))
+            else:
+                out.append((task_id, fut.exception() or RuntimeError(f"dask task {fut.status}")))
+            fut.release()
+        return out
+
+    def close(self) -> None:
+        self.client.close()
+
+
+def check_launcher(launcher) -> None:
+    """Raise ConfigError for a launcher group that cannot work (before anything runs)."""
+    if launcher.backend not in BACKENDS:
+        raise ConfigError(f"launcher.backend={launcher.backend!r} is out of range: allowed "
+                          + " | ".join(BACKENDS))
+    if launcher.backend == "dask" and not launcher.address:
+        raise ConfigError("launcher.address: required for launcher.backend=dask "
+                          "(tcp://HOST:PORT of the scheduler)")
+    if launcher.n_jobs == 0:
+        raise ConfigError("launcher.n_jobs=0 is out of range: allowed >= 1, or -1 (all cores)")
+
+
+def make_pool(backend: str, n_jobs: int = -1, address: str = "") -> Pool:
+    """The pool for ``launcher.backend`` (raises ConfigError naming the key)."""
+    if backend == "serial":
+        return SerialPool()
+    if backend == "loky":
+        return LokyPool(n_jobs)
+    if backend == "dask":
+        return DaskPool(address)
+    raise ConfigError(f"launcher.backend={backend!r} is out of range: allowed "
+                      + " | ".join(BACKENDS))
