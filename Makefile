@@ -42,6 +42,7 @@ define run_chapter
 	  echo "== $$id (budget=$(BUDGET), results in $(RESULTS))"; \
 	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BUDGET) results_dir=$(RESULTS) || exit $$?; \
 	done
+	$(BIN)/python -m pipelines ch$(1) --results $(RESULTS) --budget $(BUDGET)
 endef
 
 chapter2: $(STAMP) ## chapter 2 (Q-Block vs Q-Table) at BUDGET=thesis; BUDGET=quick: reduced
@@ -64,17 +65,22 @@ chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
 
 thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
 
-demo: $(STAMP) ## every experiment at the quick budget (minutes), then where the records are
+demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, the report
 	@$(MAKE) --no-print-directory thesis BUDGET=quick
+	$(BIN)/python -m pipelines all --results $(RESULTS) --budget quick
 	@echo "records: $(RESULTS)/runs (Parquet, one file per sweep point), $(RESULTS)/snapshots"
+	@echo "figures: $(RESULTS)/figures/<chapter>/; report: $(RESULTS)/report.md (.html)"
 	@echo "MLflow:  $(RESULTS)/mlflow.db; browse with: make ui"
+
+figures: $(STAMP) ## every figure and the claims report from the records already in RESULTS
+	$(BIN)/python -m pipelines all --results $(RESULTS)
 
 ui: $(STAMP) ## MLflow UI over results/mlflow.db (RESULTS=, UI_PORT=5000) on 127.0.0.1 only
 	MLFLOW_DISABLE_TELEMETRY=true MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false \
 	  $(BIN)/mlflow ui --host 127.0.0.1 --port $(UI_PORT) \
 	  --backend-store-uri sqlite:///$(abspath $(RESULTS))/mlflow.db
 
-.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo ui
+.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui
 
 clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache

@@ -64,7 +64,7 @@ class AdaptConfig:
     merge_min_added: int = 300  # integration starts once this many VQEs were added
     merge_stable_turns: int = 10000  # greedy action unchanged for this many turns
     merge_every: int = 10000  # turns between integration rounds (pinned)
-    # Readings of what the thesis leaves open (docs/interpretations.d/adapt.md):
+    # Readings of what the thesis leaves open (docs/interpretations.md (adaptive methods)):
     first_scope: str = "final"  # STVs of the first stage: final (the run that entered the
     next_scope: str = "path"  # reward area) | path (every run of the path); of the next stages
     stv_point: str = "mid"  # point of an STV voted and averaged: mid | start | end

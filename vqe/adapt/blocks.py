@@ -2,7 +2,7 @@
 
 The state space is cut into ``blocks`` x ``blocks`` equal blocks (30 x 30 in the thesis). Each
 STV votes once, for the (block, action) holding its *representative point* (``stv_point``:
-the midpoint by default, see docs/interpretations.d/adapt.md), and adds that point to the
+the midpoint by default, see docs/interpretations.md (adaptive methods)), and adds that point to the
 group's coordinate sum so that a group's centroid is the mean of its points.
 
 - First stage (:func:`first_stage`): one VQE per action at the centroid of that action's points.

@@ -11,8 +11,9 @@
 
 A child is kept only when FINISHED or FAILED with every requested trial attempted; leftovers of
 a killed driver (still RUNNING, tag ``vqe.driver`` = host:pid of a dead process) are deleted and
-logged again, so the active runs after a resume are those of an uninterrupted sweep. Writes to a local SQLite store hold a file lock, so that
-two drivers on one store never race (nor run its schema migration twice). The default store is
+logged again, so the active runs after a resume are those of an uninterrupted sweep. Writes to
+a local SQLite store hold a file lock, so that two drivers on one store never race (nor run its
+schema migration twice). The default store is
 ``sqlite:///<abs results_dir>/mlflow.db`` with artifacts under ``<results_dir>/mlartifacts``.
 """
 

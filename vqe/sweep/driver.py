@@ -80,6 +80,7 @@ class SweepSummary:
     trials_run: int = 0
     ok: int = 0
     refused: int = 0
+    refusals: list[Failure] = field(default_factory=list)  # the first few, for the summary
     failures: list[Failure] = field(default_factory=list)
     corrupt: list[str] = field(default_factory=list)  # point files moved aside and recomputed
     turns: int = 0  # turns computed by this run's ok trials
@@ -114,6 +115,10 @@ class SweepSummary:
             out.append(f"failed: {f.experiment} {f.run_key} trial {f.trial}: {f.message}")
         if self.failed > max_failures:
             out.append(f"failed: ... and {self.failed - max_failures} more (status column)")
+        for f in self.refusals:
+            out.append(f"refused: {f.experiment} {f.run_key} trial {f.trial}: {f.message}")
+        if self.refused > len(self.refusals):
+            out.append(f"refused: ... and {self.refused - len(self.refusals)} more")
         for c in self.corrupt:
             out.append(f"recomputed corrupt record: {c}")
         out.append(f"records: {self.results_dir}/runs (Parquet), {self.results_dir}/snapshots")
@@ -289,6 +294,9 @@ def run_sweep(
                                message=outcome.message)
             if outcome.status == STATUS_REFUSED:
                 summary.refused += 1
+                if len(summary.refusals) < 3:
+                    summary.refusals.append(Failure(p.experiment, p.run_key, trial,
+                                                    outcome.message))
             else:
                 summary.failures.append(Failure(p.experiment, p.run_key, trial, outcome.message))
         summary.trials_run += 1
