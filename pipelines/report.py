@@ -85,7 +85,7 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
     """The report as Markdown."""
     lines = ["# Claims report: does the thesis reproduce?", "",
              f"Records: `{results}`. Every number is computed from the records by `pipelines` "
-             "(definitions: docs/interpretations.md (figures and the claims report)); verdict rules are in "
+             "(definitions: docs/interpretations.md, figures and claims); verdict rules are in "
              "`pipelines/claims.py`. Intervals are 95 % bootstrap intervals over trials.", "",
              *_budget_note(claim_list),
              "| claim | chapter | thesis says | headline check | effect [95 % CI] | test | p | "

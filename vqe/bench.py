@@ -50,8 +50,8 @@ def time_case(env: EnvConfig, store: StoreConfig, turns: int, fresh: bool) -> fl
 
 def twin_ratio() -> dict:
     """Compiled over plain-Python speed on the same work (Model II, 10x10 Q-Table)."""
-    from vqe.twin import run_trial_twin
     from vqe.trial import run_trial
+    from vqe.twin import run_trial_twin
 
     cfg = RunConfig(env=CASES["model2_lattice10"][0], store=CASES["model2_lattice10"][1],
                     budget=BudgetConfig(episodes=1, turns=TWIN_TURNS), trials=1)
