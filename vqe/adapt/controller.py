@@ -19,8 +19,8 @@ Addition (SPEC 5.1, thesis 6.2-6.4), stage by stage:
   reward area) that "come from temporary points" count: their start is nearer to a
   point of the (deleted) temporary lattice than to every VQE (``next_filter="reference"``;
   docs/interpretations.md, adaptive methods). Model II groups them by block counting (votes
-  accumulate until a group exceeds ``stv_batch / N``); Model I by LBG on each batch. New VQEs obey the
-  minimum-distance rule; addition stops for good at ``target`` VQEs.
+  accumulate until a group exceeds ``stv_batch / N``); Model I by LBG on each batch. New VQEs
+  obey the minimum-distance rule; addition stops for good at ``target`` VQEs.
 
 New rows get fresh Q values from ``fresh_q(k) -> (k, A)`` (SPEC 2: drawn when a state is made).
 """
