@@ -27,16 +27,7 @@ def sqdist(sites, i, points, q):
 @njit(cache=True)
 def nearest_kernel(sites, points, out):
     """Write into out[q] the lowest index among the sites nearest to points[q]."""
-    n = sites.shape[0]
-    for q in range(points.shape[0]):
-        best = np.inf
-        best_i = -1
-        for i in range(n):
-            dist = sqdist(sites, i, points, q)
-            if dist < best:
-                best = dist
-                best_i = i
-        out[q] = best_i
+    nearest_dist_kernel(sites, points, out, np.empty(points.shape[0]))
 
 
 @njit(cache=True)

@@ -36,6 +36,7 @@ import numpy as np
 import pyarrow as pa
 
 from vqe.records import provenance
+from vqe.records.atomic import pid_alive
 from vqe.records.curves import learning_curve_png
 from vqe.records.locks import locked
 from vqe.records.parquet import CorruptRecord, read_point
@@ -93,16 +94,6 @@ DRIVER = f"{socket.gethostname()}:{os.getpid()}"  # tag of the runs this process
 ABANDON_SECONDS = 3600.0  # an unfinished run of another host is taken as abandoned after this
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 def _abandoned(run) -> bool:
     """An unfinished child run whose driver is gone (killed mid-log): delete and log again.
     With a local SQLite store every check runs under the store's lock, so a live driver is
@@ -111,7 +102,7 @@ def _abandoned(run) -> bool:
         return True  # terminal but incomplete (some trials not attempted)
     host, _, pid = run.data.tags.get("vqe.driver", ":").rpartition(":")
     if host == socket.gethostname() and pid.isdigit():
-        return int(pid) != os.getpid() and not _alive(int(pid))
+        return int(pid) != os.getpid() and not pid_alive(int(pid))
     return time.time() - run.info.start_time / 1000 > ABANDON_SECONDS
 
 
