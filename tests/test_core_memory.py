@@ -1,0 +1,29 @@
+"""Store bytes are measured memory: the Q-Table's byte count against the process's peak RSS."""
+
+import json
+import subprocess
+import sys
+
+CODE = """
+import json, resource
+from vqe.config import BudgetConfig, EnvConfig, RunConfig, StoreConfig
+from vqe.trial import run_trial
+def cfg(n_baits, n):
+    return RunConfig(env=EnvConfig(name="baitworld", n_actions=3, n_baits=n_baits),
+                     store=StoreConfig(name="lattice", n=n), budget=BudgetConfig(1, 2000))
+run_trial(cfg(1, 4), 0)  # load the compiled kernels first
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+result = run_trial(cfg(3, 12), 0)  # 6-D, 12^6 cells: about 96 MB
+after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"peak_growth": after - before,
+                  "store_bytes": int(result.episodes["store_bytes"][0])}))
+"""
+
+
+def test_q_table_bytes_match_the_peak_resident_memory_it_adds():
+    out = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True,
+                         check=True).stdout
+    m = json.loads(out.strip().splitlines()[-1])
+    assert m["store_bytes"] >= 12**6 * 32
+    # the store is nearly all the trial allocates; 16 MB covers the interpreter's own churn
+    assert 0.9 * m["store_bytes"] <= m["peak_growth"] <= 1.2 * m["store_bytes"] + 16 * 2**20, m
