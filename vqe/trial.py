@@ -18,7 +18,7 @@ import numpy as np
 
 from vqe.config import RunConfig, validate
 from vqe.kernels.rng import fill_uniform
-from vqe.kernels.stores import StoreArrays
+from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, relocate, run_turns, set_centres
 from vqe.result import EPISODE_COLUMNS, ORIGIN_TEMPORARY, TrialResult
 from vqe.rng import splitmix64_state
@@ -107,6 +107,8 @@ class TrialRunner:
             done += run_turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
                               self.rng, self.pos, self.clock, counts, *tr)
             if done < n or self.clock[1] < 0:
+                if self.store.kind not in GROWING_KINDS:  # only growing stores stop early
+                    raise RuntimeError("the turn loop stopped early on a fixed store")
                 self.store = grow(self.store)
         return int(counts[0]), int(counts[1])
 
