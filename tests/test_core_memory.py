@@ -24,6 +24,8 @@ def test_q_table_bytes_match_the_peak_resident_memory_it_adds():
     out = subprocess.run([sys.executable, "-c", CODE], capture_output=True, text=True,
                          check=True).stdout
     m = json.loads(out.strip().splitlines()[-1])
+    q_bytes = 12**6 * 3 * 8  # written in full by the initial Q values, so resident
     assert m["store_bytes"] >= 12**6 * 32
-    # the store is nearly all the trial allocates; 16 MB covers the interpreter's own churn
-    assert 0.9 * m["store_bytes"] <= m["peak_growth"] <= 1.2 * m["store_bytes"] + 16 * 2**20, m
+    # resident growth lies between the Q values (always touched) and the allocated bytes (the
+    # visit counters are zero pages until a cell is visited); 16 MB covers interpreter churn
+    assert 0.9 * q_bytes <= m["peak_growth"] <= 1.2 * m["store_bytes"] + 16 * 2**20, m
