@@ -1,22 +1,24 @@
-"""Store bytes are measured memory: the Q-Table's byte count against the process's peak RSS."""
+"""Store bytes are measured memory: the Q-Table's byte count against the resident memory it adds."""
 
 import json
 import subprocess
 import sys
 
 CODE = """
-import json, resource
+import json, os
 from vqe.config import BudgetConfig, EnvConfig, RunConfig, StoreConfig
-from vqe.trial import run_trial
+from vqe.stores import store_nbytes
+from vqe.trial import TrialRunner
+def rss():  # resident bytes now (not the high-water mark, which a compile may have set)
+    return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
 def cfg(n_baits, n):
     return RunConfig(env=EnvConfig(name="baitworld", n_actions=3, n_baits=n_baits),
                      store=StoreConfig(name="lattice", n=n), budget=BudgetConfig(1, 2000))
-run_trial(cfg(1, 4), 0)  # load the compiled kernels first
-before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-result = run_trial(cfg(3, 12), 0)  # 6-D, 12^6 cells: about 96 MB
-after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-print(json.dumps({"peak_growth": after - before,
-                  "store_bytes": int(result.episodes["store_bytes"][0])}))
+TrialRunner(cfg(1, 4), 0).run(2000)  # load the compiled kernels first
+before = rss()
+runner = TrialRunner(cfg(3, 12), 0)  # 6-D, 12^6 cells: about 96 MB
+runner.run(2000)
+print(json.dumps({"peak_growth": rss() - before, "store_bytes": store_nbytes(runner.store)}))
 """
 
 
