@@ -106,3 +106,20 @@ def test_baits_are_inside_the_arena_and_do_not_overlap():
     for i in range(20):
         for j in range(i):
             assert np.max(np.abs(baits[i] - baits[j])) > 10.0
+
+
+def test_the_kernels_heading_wrap_equals_pythons_float_modulo():
+    from numba import njit
+
+    from vqe.kernels.turns import mod360
+
+    wrap = njit(lambda v: mod360(v))
+    edges = [0.0, -0.0, 360.0, -360.0, 720.0, -720.0, 359.99999999999994, -1e-300, 1e-300,
+             -5e-324, 719.9999999999999, 30.0, -30.0, 390.0, 1e9, -1e9, math.inf, -math.inf]
+    rng = np.random.default_rng(7)
+    values = edges + list(rng.uniform(-800.0, 800.0, 2000))
+    for v in values:
+        got, want = wrap(v), v % 360.0
+        assert (math.isnan(got) and math.isnan(want)) or (
+            got == want and math.copysign(1.0, got) == math.copysign(1.0, want)), v
+    assert math.isnan(wrap(math.nan))

@@ -19,7 +19,7 @@ import numpy as np
 from vqe.config import RunConfig, validate
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
-from vqe.kernels.turns import POLICY_CODES, relocate, run_turns, set_centres
+from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
 from vqe.result import EPISODE_COLUMNS, ORIGIN_TEMPORARY, TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_KERNEL, setup_rng, stream_seed, trial_seed
@@ -104,8 +104,9 @@ class TrialRunner:
         done = 0
         while done < n or self.clock[1] < 0:
             tr = self._no_trace if trace is None else tuple(a[done:] for a in trace)
-            done += run_turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
-                              self.rng, self.pos, self.clock, counts, *tr)
+            turns = kernel(w.kind, self.store.kind)
+            done += turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
+                          self.rng, self.pos, self.clock, counts, *tr)
             if done < n or self.clock[1] < 0:
                 if self.store.kind not in GROWING_KINDS:  # only growing stores stop early
                     raise RuntimeError("the turn loop stopped early on a fixed store")

@@ -1,4 +1,4 @@
-"""The compiled turn loop: every world, every value store, one function.
+"""The compiled turn loop: every world, every value store.
 
 A turn (SPEC sections 1-3): the agent is in state ``row`` (observed at the end of the previous
 turn); it chooses an action (epsilon-greedy, softmax or roulette), moves, is rewarded, observes
@@ -9,18 +9,21 @@ random steps), Q values of a row created for s' (one per action), relocation (2 
 the heading in Model I), Q values of a row created after relocation. ``vqe.twin`` is this loop
 in plain Python, draw for draw.
 
-Why one long function: numba pays a reference-count round trip (~25 ns here) for every array
-handed to a called function, which would dominate a turn of a few tens of nanoseconds, so the
-hot path calls only scalar helpers (``vqe.kernels.rng.step``) and is written out inline. The
-twin (``vqe.twin``) is the readable version, and the tests hold the two to the same bytes.
+How it is compiled: the steps are small ``inline="always"`` functions, which numba pastes into
+the loop (a real call would cost a reference-count round trip, ~25 ns here, for every array it
+is handed, more than a turn of Model II). The loop is compiled once per (world, store kind)
+pair (``kernel``), with both as constants, so the branches of the other worlds and stores are
+compiled away and Model II's 2-D observation is unrolled. The agent's position, the random
+state and the counters live in local scalars during the call.
 
-Arguments: ``n`` turns to run; ``world`` WORLD_BUGPOS | WORLD_BAITVIEW; ``wp`` world parameters
-(layouts below); ``geo`` (k, 2): Model II action directions (cos, sin) or the bait centres;
-``lp`` (alpha, gamma, epsilon, temperature); ``policy`` POLICY_*; the StoreArrays fields in
-order; ``rng`` uint64[4]; ``pos`` float64[3] (x, y, heading in degrees); ``clock`` int64[2]
-(turn counter t, current row); ``counts`` int64[2] (+= rewards, wall hits); a trace of the
-turns, recorded when ``tr_act`` is not empty: obs at the start (T, D), obs where the move ended
-(T, D), action, event (+1 reward, -1 wall, 0), row at the start.
+Arguments of every entry (``run_turns`` and the ``kernel(world, kind)`` functions): ``n``
+turns to run; ``world`` WORLD_BUGPOS | WORLD_BAITVIEW; ``wp`` world parameters (layouts
+below); ``geo`` (k, 2): Model II action directions (cos, sin) or the bait centres; ``lp``
+(alpha, gamma, epsilon, temperature); ``policy`` POLICY_*; the StoreArrays fields in order
+(``kind`` first); ``rng`` uint64[4]; ``pos`` float64[3] (x, y, heading in degrees); ``clock``
+int64[2] (turn counter t, current row); ``counts`` int64[2] (+= rewards, wall hits); a trace of
+the turns, recorded when ``tr_act`` is not empty: obs at the start (T, D), obs where the move
+ended (T, D), action, event (+1 reward, -1 wall, 0), row at the start.
 Returns the number of turns run: fewer than n when a growing store needs room first.
 With ``clock[1] = -1`` the current state's row is looked up (and created) first.
 """
@@ -65,6 +68,20 @@ ORIGIN_RADIUS = 2  # vqe.result.ORIGIN_RADIUS
 _DEG = math.pi / 180.0
 
 
+@njit(cache=True, inline="always")
+def mod360(v):
+    """``v % 360.0`` with Python's float semantics, without the library fmod (~15 ns here)
+    for the values the loop produces, |v| < 720: there fmod(v, 360) is v or v - 360, both
+    exact (Sterbenz), and Python adds 360 to a negative remainder."""
+    if 0.0 < v < 360.0:
+        return v
+    if -360.0 < v < 0.0:
+        return v + 360.0
+    if 360.0 < v < 720.0:
+        return v - 360.0
+    return v % 360.0
+
+
 @njit(cache=True)
 def set_centres(wp, geo, t, centres):
     """Bait centres at turn t: fixed, or (Model I, moving) bait 0 on its circle."""
@@ -78,340 +95,382 @@ def set_centres(wp, geo, t, centres):
         centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
 
 
-@njit(cache=True)
-def observe(world, wp, pos, centres, out):
-    """Model II: (x, y). Model I / bait world: per bait, distance / (2 arena sqrt 2) and
-    (angle to the bait - heading + 180) / 360, the angle wrapped to [-180, 180) (SPEC 3.2)."""
+@njit(cache=True, inline="always")
+def _observe(world, px, py, ph, centres, norm, x):
+    """x = the observation at (px, py, heading ph). Model II: (x, y). Model I / bait world: per
+    bait, distance / (2 arena sqrt 2) and (angle to the bait - heading + 180) / 360, the angle
+    wrapped to [-180, 180) (SPEC 3.2)."""
     if world == WORLD_BUGPOS:
-        out[0] = pos[0]
-        out[1] = pos[1]
+        x[0] = px
+        x[1] = py
         return
     for k in range(centres.shape[0]):
-        dx = centres[k, 0] - pos[0]
-        dy = centres[k, 1] - pos[1]
-        out[2 * k] = math.sqrt(dx * dx + dy * dy) / wp[W_NORM]
-        theta = math.atan2(dy, dx) / _DEG - pos[2]
-        out[2 * k + 1] = ((theta + 180.0) % 360.0) / 360.0
+        dx = centres[k, 0] - px
+        dy = centres[k, 1] - py
+        x[2 * k] = math.sqrt(dx * dx + dy * dy) / norm
+        theta = math.atan2(dy, dx) / _DEG - ph
+        x[2 * k + 1] = mod360(theta + 180.0) / 360.0
 
 
-@njit(cache=True)
-def inside_reward(world, wp, x, y, centres):
+@njit(cache=True, inline="always")
+def _inside(world, x, y, disc_sq, half, centres):
     """Model II: inside the disc at the origin; else inside any square bait (closed sets)."""
     if world == WORLD_BUGPOS:
-        return x * x + y * y <= wp[W_RADIUS] * wp[W_RADIUS]
-    half = wp[W_HALF]
+        return x * x + y * y <= disc_sq
     for k in range(centres.shape[0]):
         if abs(x - centres[k, 0]) <= half and abs(y - centres[k, 1]) <= half:
             return True
     return False
 
 
-@njit(cache=True)
-def relocate(world, wp, rng, pos, centres):
-    """Uniform in the arena, redrawn while inside a reward area; Model I: uniform heading."""
-    arena = wp[W_ARENA]
-    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+@njit(cache=True, inline="always")
+def _relocate(world, arena, disc_sq, half, centres, ph, s0, s1, s2, s3):
+    """Uniform in the arena, redrawn while inside a reward area; Model I: uniform heading.
+    Returns (x, y, heading, s0, s1, s2, s3)."""
     while True:
         u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
         v, s0, s1, s2, s3 = step(s0, s1, s2, s3)
         x = -arena + 2.0 * arena * u
         y = -arena + 2.0 * arena * v
-        if not inside_reward(world, wp, x, y, centres):
+        if not _inside(world, x, y, disc_sq, half, centres):
             break
-    pos[0] = x
-    pos[1] = y
     if world == WORLD_BAITVIEW:
         u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-        pos[2] = 360.0 * u
-    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+        ph = 360.0 * u
+    return x, y, ph, s0, s1, s2, s3
 
 
 @njit(cache=True)
-def run_turns(n, world, wp, geo, lp, policy,
-              kind, count, q, visits, lo, inv_w, nlat, keys, table, sites, origin, stage,
+def relocate(world, wp, rng, pos, centres):
+    """``_relocate`` on arrays, for set-up code: pos (x, y, heading) and rng updated."""
+    disc_sq = wp[W_RADIUS] * wp[W_RADIUS]
+    pos[0], pos[1], pos[2], rng[0], rng[1], rng[2], rng[3] = _relocate(
+        world, wp[W_ARENA], disc_sq, wp[W_HALF], centres, pos[2], rng[0], rng[1], rng[2], rng[3])
+
+
+@njit(cache=True, inline="always")
+def _select(policy, q, row, epsilon, temperature, weights, s0, s1, s2, s3):
+    """Action selection (thesis 2.5): epsilon-greedy (ties -> lowest action), softmax or
+    roulette over Q(row, .). Returns (action, s0, s1, s2, s3)."""
+    n_actions = q.shape[1]
+    a = 0
+    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+    if policy == POLICY_EGREEDY:
+        if u < epsilon:
+            u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+            a = min(int(u * n_actions), n_actions - 1)
+        else:
+            for b in range(1, n_actions):
+                if q[row, b] > q[row, a]:
+                    a = b
+        return a, s0, s1, s2, s3
+    if policy == POLICY_SOFTMAX:
+        top = q[row, 0]
+        for b in range(1, n_actions):
+            top = max(top, q[row, b])
+        for b in range(n_actions):
+            weights[b] = math.exp((q[row, b] - top) / temperature)
+    else:
+        low = q[row, 0]
+        for b in range(1, n_actions):
+            low = min(low, q[row, b])
+        for b in range(n_actions):
+            weights[b] = q[row, b] - low
+    total = 0.0
+    for b in range(n_actions):
+        total += weights[b]
+    if total <= 0.0:
+        return min(int(u * n_actions), n_actions - 1), s0, s1, s2, s3
+    target = u * total
+    cum = 0.0
+    a = n_actions - 1
+    for b in range(n_actions):
+        cum += weights[b]
+        if target < cum:
+            a = b
+            break
+    return a, s0, s1, s2, s3
+
+
+# ---------------------------------------------------------------- value stores (SPEC section 4)
+@njit(cache=True, inline="always")
+def _lattice_cell(x, dim, lo, inv_w, n_div, coord):
+    """Lattice cell of x: coordinates into coord, returns the row-major index (dim 0 fastest)."""
+    cell = 0
+    mult = 1
+    for d in range(dim):
+        # truncation equals floor here: negative values clamp to 0 either way
+        c = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
+        coord[d] = c
+        cell += c * mult
+        mult *= n_div
+    return cell
+
+
+@njit(cache=True, inline="always")
+def _qblock_row(coord, dim, count, keys, table):
+    """Q-Block: the row of cell coord (open addressing, linear probing); a new row is
+    appended when the cell is new. Returns (row, created)."""
+    h = np.uint64(0)
+    for d in range(dim):
+        h = hash_step(h, coord[d])
+    mask = np.uint64(table.shape[0] - 1)
+    slot = hash_final(h) & mask
+    while True:
+        entry = table[slot]
+        if entry == 0:
+            row = count[0]
+            for d in range(dim):
+                keys[row, d] = coord[d]
+            table[slot] = row + 1
+            return row, True
+        same = True
+        for d in range(dim):
+            if keys[entry - 1, d] != coord[d]:
+                same = False
+                break
+        if same:
+            return entry - 1, False
+        slot = (slot + np.uint64(1)) & mask
+
+
+@njit(cache=True, inline="always")
+def _candidate_nearest(x, dim, sites, glo, ginv, gdims, gstride, cstart, cand):
+    """VQE set: the nearest site among x's bucket's candidates (ties -> lowest index)."""
+    cell = 0
+    for d in range(dim):
+        cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+    best = np.inf
+    row = -1
+    for m in range(cstart[cell], cstart[cell + 1]):
+        j = cand[m]
+        dist = 0.0
+        for d in range(dim):
+            diff = x[d] - sites[j, d]
+            dist += diff * diff
+        if dist < best:
+            best = dist
+            row = j
+    return row
+
+
+@njit(cache=True, inline="always")
+def _radius_nearest(x, dim, sites, glo, gh, ginv, gdims, gstride, head, nxt, r_sq, coord, off,
+                    acc, partial):
+    """VQE with radius: the nearest site within radius of x (ties -> lowest index), -1 if none.
+    Only sites within radius decide (a farther nearest site means a new one), and buckets are
+    wider than the radius, so x's bucket and its neighbours at offset -1 / +1 in each
+    dimension hold them all: those are searched, own bucket first (offsets 0, -1, +1 per
+    dimension), skipping a bucket whose box lies farther from x than the best distance so far
+    (at first the radius)."""
+    for d in range(dim):
+        coord[d] = bucket_coord(x[d], glo[d], ginv[d], gdims[d])
+    best = r_sq
+    row = -1
+    level = 0
+    off[0] = -1
+    partial[0] = 0.0
+    while level >= 0:
+        off[level] += 1
+        if off[level] > 2:
+            level -= 1
+            continue
+        o = -1 if off[level] == 1 else (1 if off[level] == 2 else 0)
+        c = coord[level] + o
+        if c < 0 or c >= gdims[level]:
+            continue
+        gap = 0.0
+        if o < 0:
+            gap = max(0.0, x[level] - (glo[level] + (c + 1) * gh[level]))
+        elif o > 0:
+            gap = max(0.0, (glo[level] + c * gh[level]) - x[level])
+        p = partial[level] + gap * gap
+        if p > best:
+            continue
+        cell = c * gstride[level] + (acc[level - 1] if level > 0 else 0)
+        if level < dim - 1:
+            acc[level] = cell
+            partial[level + 1] = p
+            level += 1
+            off[level] = -1
+            continue
+        j = head[cell]
+        while j >= 0:
+            dist = 0.0
+            for d in range(dim):
+                diff = x[d] - sites[j, d]
+                dist += diff * diff
+            if dist < best or (dist == best and (row < 0 or j < row)):
+                best = dist
+                row = j
+            j = nxt[j]
+    return row
+
+
+@njit(cache=True, inline="always")
+def _radius_insert(x, dim, row, sites, origin, stage, glo, ginv, gdims, gstride, head, nxt):
+    """VQE with radius: site ``row`` at x, appended to its bucket's list (indices grow, so the
+    list stays sorted)."""
+    for d in range(dim):
+        sites[row, d] = x[d]
+    origin[row] = ORIGIN_RADIUS
+    stage[row] = 0
+    cell = 0
+    for d in range(dim):
+        cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+    nxt[row] = -1
+    j = head[cell]
+    if j < 0:
+        head[cell] = row
+    else:
+        while nxt[j] >= 0:
+            j = nxt[j]
+        nxt[j] = row
+
+
+@njit(cache=True, inline="always")
+def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
+    """A row just created: Q values q_init * U[0, 1) (one draw per action), no visits."""
+    for b in range(q.shape[1]):
+        u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+        q[row, b] = u * q_init
+    visits[row] = 0
+    count[0] = row + 1
+    return s0, s1, s2, s3
+
+
+# ---------------------------------------------------------------- the loop
+def _compile_loop(world, kind):
+    """The turn loop for one (world, store kind), both constants of the compiled code."""
+
+    @njit(cache=True)
+    def turns(n, world_, wp, geo, lp, policy,
+              kind_, count, q, visits, lo, inv_w, nlat, keys, table, sites, origin, stage,
               glo, gh, ginv, gdims, gstride, head, nxt, cstart, cand, params,
               rng, pos, clock, counts, tr_obs, tr_next, tr_act, tr_event, tr_row):
-    dim = lo.shape[0]
-    n_actions = q.shape[1]
-    arena = wp[W_ARENA]
-    alpha, gamma, epsilon, temperature = lp[0], lp[1], lp[2], lp[3]
-    terminal = wp[W_TERMINAL] != 0.0
-    record = tr_act.shape[0] > 0
-    growing = kind == KIND_QBLOCK or kind == KIND_RADIUS
-    r_sq, q_init = params[0], params[1]
-    n_div = nlat[0]
-    hmin = np.inf
-    for d in range(dim):
-        hmin = min(hmin, gh[d])
-    x = np.empty(dim)
-    coord = np.empty(dim, dtype=np.int64)
-    off = np.empty(dim, dtype=np.int64)
-    acc = np.empty(dim, dtype=np.int64)
-    partial = np.empty(dim + 1)
-    weights = np.empty(n_actions)
-    centres = np.empty_like(geo)
-    moving = wp[W_MOVING] != 0.0
-    n_baits = geo.shape[0]
-    half = wp[W_HALF]
-    norm = wp[W_NORM]
-    period = int(wp[W_MOVING_PERIOD]) if moving else 1
-    disc_sq = wp[W_RADIUS] * wp[W_RADIUS] if world == WORLD_BUGPOS else 0.0
-    cached_heading = np.nan
-    cos_h = 1.0
-    sin_h = 0.0
-    row = clock[1]
-    t = clock[0]
-    set_centres(wp, geo, t, centres)
-    observe(world, wp, pos, centres, x)  # the current state's observation
-    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
-    done = 0
-    init = row < 0  # the current state's row is not known yet: look it up, run no turn
-    while init or done < n:
-        if growing:
-            c_next = count[0] + 2
-            if c_next > q.shape[0] or (kind == KIND_QBLOCK and 2 * c_next > table.shape[0]):
-                break
+        dim = 2 if world == WORLD_BUGPOS else lo.shape[0]  # a constant for Model II: unrolled
+        n_actions = q.shape[1]
+        arena = wp[W_ARENA]
+        step_length = wp[W_STEP]
+        alpha, gamma, epsilon, temperature = lp[0], lp[1], lp[2], lp[3]
+        terminal = wp[W_TERMINAL] != 0.0
+        goal, wall = wp[W_GOAL], wp[W_WALL]
+        record = tr_act.shape[0] > 0
+        growing = kind == KIND_QBLOCK or kind == KIND_RADIUS
+        r_sq, q_init = params[0], params[1]
+        n_div = nlat[0]
+        x = np.empty(dim)
+        coord = np.empty(dim, dtype=np.int64)
+        off = np.empty(dim, dtype=np.int64)
+        acc = np.empty(dim, dtype=np.int64)
+        partial = np.empty(dim + 1)
+        weights = np.empty(n_actions)
+        centres = np.empty_like(geo)
+        moving = world == WORLD_BAITVIEW and wp[W_MOVING] != 0.0
+        random_step = wp[W_RANDOM_STEP] != 0.0
+        step_min, step_span = wp[W_STEP_MIN], wp[W_STEP_MAX] - wp[W_STEP_MIN]
+        turn_angle = wp[W_TURN]
+        half = wp[W_HALF]
+        norm = wp[W_NORM]
+        period = int(wp[W_MOVING_PERIOD]) if moving else 1
+        disc_sq = wp[W_RADIUS] * wp[W_RADIUS]
+        cached_heading = np.nan
+        cos_h = 1.0
+        sin_h = 0.0
+        row = clock[1]
+        t = clock[0]
+        set_centres(wp, geo, t, centres)
+        px, py, ph = pos[0], pos[1], pos[2]
+        _observe(world, px, py, ph, centres, norm, x)  # the current state's observation
+        s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+        rewards = 0
+        walls = 0
+        done = 0
+        a = 0
         event = EVENT_NONE
         reward = 0.0
-        a = 0
-        if not init:
-            if record:
-                for d in range(dim):
-                    tr_obs[done, d] = x[d]
-
-            # ---- action selection (thesis 2.5)
-            u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-            if policy == POLICY_EGREEDY:
-                if u < epsilon:
-                    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-                    a = min(int(u * n_actions), n_actions - 1)
-                else:
-                    for b in range(1, n_actions):
-                        if q[row, b] > q[row, a]:
-                            a = b
-            else:
-                if policy == POLICY_SOFTMAX:
-                    top = q[row, 0]
-                    for b in range(1, n_actions):
-                        top = max(top, q[row, b])
-                    for b in range(n_actions):
-                        weights[b] = math.exp((q[row, b] - top) / temperature)
-                else:
-                    low = q[row, 0]
-                    for b in range(1, n_actions):
-                        low = min(low, q[row, b])
-                    for b in range(n_actions):
-                        weights[b] = q[row, b] - low
-                total = 0.0
-                for b in range(n_actions):
-                    total += weights[b]
-                if total <= 0.0:
-                    a = min(int(u * n_actions), n_actions - 1)
-                else:
-                    target = u * total
-                    cum = 0.0
-                    a = n_actions - 1
-                    for b in range(n_actions):
-                        cum += weights[b]
-                        if target < cum:
-                            a = b
-                            break
-
-            # ---- move (SPEC 3.1, 3.2)
-            if world == WORLD_BUGPOS:
-                nx = pos[0] + wp[W_STEP] * geo[a, 0]
-                ny = pos[1] + wp[W_STEP] * geo[a, 1]
-            else:
-                if a == 1:
-                    pos[2] = (pos[2] - wp[W_TURN]) % 360.0
-                elif a == 2:
-                    pos[2] = (pos[2] + wp[W_TURN]) % 360.0
-                length = wp[W_STEP]
-                if wp[W_RANDOM_STEP] != 0.0:
-                    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-                    length = wp[W_STEP_MIN] + (wp[W_STEP_MAX] - wp[W_STEP_MIN]) * u
-                if pos[2] != cached_heading:  # same values as recomputing every turn
-                    cached_heading = pos[2]
-                    cos_h = math.cos(cached_heading * _DEG)
-                    sin_h = math.sin(cached_heading * _DEG)
-                nx = pos[0] + length * cos_h
-                ny = pos[1] + length * sin_h
-            if nx < -arena or nx > arena or ny < -arena or ny > arena:
-                event = EVENT_WALL
-                reward = wp[W_WALL]
-                counts[1] += 1
-            else:
-                pos[0] = nx
-                pos[1] = ny
-                inside = False
-                if world == WORLD_BUGPOS:
-                    inside = nx * nx + ny * ny <= disc_sq
-                else:
-                    for k in range(n_baits):
-                        if abs(nx - centres[k, 0]) <= half and abs(ny - centres[k, 1]) <= half:
-                            inside = True
-                            break
-                if inside:
-                    event = EVENT_REWARD
-                    reward = wp[W_GOAL]
-                    counts[0] += 1
-            if moving:
-                angle = 2.0 * math.pi * ((t + 1) % period) / period
-                centres[0, 0] = wp[W_MOVING_RADIUS] * math.cos(angle)
-                centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
-
-        # ---- observe s' (phase 0), and after a relocation the next state (phase 1)
-        nrow = -1
-        for phase in range(2):
-            if phase == 1:
-                if init or event != EVENT_REWARD:
-                    break
-                rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
-                relocate(world, wp, rng, pos, centres)
-                s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
-            if world == WORLD_BUGPOS:
-                x[0] = pos[0]
-                x[1] = pos[1]
-            else:
-                for k in range(n_baits):
-                    dx = centres[k, 0] - pos[0]
-                    dy = centres[k, 1] - pos[1]
-                    x[2 * k] = math.sqrt(dx * dx + dy * dy) / norm
-                    theta = math.atan2(dy, dx) / _DEG - pos[2]
-                    x[2 * k + 1] = ((theta + 180.0) % 360.0) / 360.0
-
-            # -- value store: observation x -> row (SPEC section 4)
-            created = False
-            if kind == KIND_LATTICE or kind == KIND_QBLOCK:
-                nrow = 0
-                mult = 1
-                for d in range(dim):
-                    # truncation equals floor here: negative values clamp to 0 either way
-                    c = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
-                    coord[d] = c
-                    nrow += c * mult
-                    mult *= n_div
-                if kind == KIND_QBLOCK:
-                    h = np.uint64(0)
-                    for d in range(dim):
-                        h = hash_step(h, coord[d])
-                    mask = np.uint64(table.shape[0] - 1)
-                    slot = hash_final(h) & mask
-                    while True:
-                        entry = table[slot]
-                        if entry == 0:
-                            nrow = count[0]
-                            for d in range(dim):
-                                keys[nrow, d] = coord[d]
-                            table[slot] = nrow + 1
-                            created = True
-                            break
-                        same = True
+        moved = False  # a turn waits for the row of s' (its Q update)
+        relocated = False  # the agent was just relocated: look up its new state
+        while True:
+            if not relocated:
+                if growing:  # room for the (at most two) rows a turn creates
+                    c_next = count[0] + 2
+                    if c_next > q.shape[0] or (kind == KIND_QBLOCK
+                                               and 2 * c_next > table.shape[0]):
+                        break
+                if row >= 0:  # else: the current state's row is not known yet
+                    if done >= n:
+                        break
+                    if record:
                         for d in range(dim):
-                            if keys[entry - 1, d] != coord[d]:
-                                same = False
-                                break
-                        if same:
-                            nrow = entry - 1
-                            break
-                        slot = (slot + np.uint64(1)) & mask
-            elif kind == KIND_SITES:
-                cell = 0
-                for d in range(dim):
-                    cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
-                best = np.inf
-                for m in range(cstart[cell], cstart[cell + 1]):
-                    j = cand[m]
-                    dist = 0.0
-                    for d in range(dim):
-                        diff = x[d] - sites[j, d]
-                        dist += diff * diff
-                    if dist < best:
-                        best = dist
-                        nrow = j
-            else:
-                # linked-bucket search outward from x's bucket, own bucket first (offsets
-                # 0, -1, +1, -2, ...), pruning buckets farther than the best so far; buckets
-                # are >= radius wide, so one ring decides whether a site lies within radius.
-                for d in range(dim):
-                    coord[d] = bucket_coord(x[d], glo[d], ginv[d], gdims[d])
-                best = np.inf
-                nrow = -1
-                ring = 1
-                while True:
-                    level = 0
-                    off[0] = -1
-                    partial[0] = 0.0
-                    while level >= 0:
-                        off[level] += 1
-                        if off[level] > 2 * ring:
-                            level -= 1
-                            continue
-                        o = (off[level] + 1) // 2
-                        if off[level] % 2 == 1:
-                            o = -o
-                        c = coord[level] + o
-                        if c < 0 or c >= gdims[level]:
-                            continue
-                        gap = 0.0
-                        if o < 0:
-                            gap = max(0.0, x[level] - (glo[level] + (c + 1) * gh[level]))
-                        elif o > 0:
-                            gap = max(0.0, (glo[level] + c * gh[level]) - x[level])
-                        p = partial[level] + gap * gap
-                        if p > best:
-                            continue
-                        cell = c * gstride[level] + (acc[level - 1] if level > 0 else 0)
-                        if level < dim - 1:
-                            acc[level] = cell
-                            partial[level + 1] = p
-                            level += 1
-                            off[level] = -1
-                            continue
-                        j = head[cell]
-                        while j >= 0:
-                            dist = 0.0
-                            for d in range(dim):
-                                diff = x[d] - sites[j, d]
-                                dist += diff * diff
-                            if dist < best or (dist == best and j < nrow):
-                                best = dist
-                                nrow = j
-                            j = nxt[j]
-                    covered = ring * hmin * (1.0 - 1e-9)
-                    if nrow >= 0 and best <= covered * covered:
-                        break
-                    if covered * covered >= r_sq:
-                        break
-                    ring += 1
-                if nrow < 0 or best > r_sq:
-                    nrow = count[0]
-                    for d in range(dim):
-                        sites[nrow, d] = x[d]
-                    origin[nrow] = ORIGIN_RADIUS
-                    stage[nrow] = 0
-                    cell = 0
-                    for d in range(dim):
-                        cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
-                    # append to the bucket's list (indices grow, so the list stays sorted)
-                    nxt[nrow] = -1
-                    j = head[cell]
-                    if j < 0:
-                        head[cell] = nrow
+                            tr_obs[done, d] = x[d]
+                    a, s0, s1, s2, s3 = _select(policy, q, row, epsilon, temperature, weights,
+                                                s0, s1, s2, s3)
+
+                    # ---- move (SPEC 3.1, 3.2)
+                    if world == WORLD_BUGPOS:
+                        nx = px + step_length * geo[a, 0]
+                        ny = py + step_length * geo[a, 1]
                     else:
-                        while nxt[j] >= 0:
-                            j = nxt[j]
-                        nxt[j] = nrow
+                        if a == 1:
+                            ph = mod360(ph - turn_angle)
+                        elif a == 2:
+                            ph = mod360(ph + turn_angle)
+                        length = step_length
+                        if random_step:
+                            u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+                            length = step_min + step_span * u
+                        if ph != cached_heading:  # same values as recomputing every turn
+                            cached_heading = ph
+                            cos_h = math.cos(ph * _DEG)
+                            sin_h = math.sin(ph * _DEG)
+                        nx = px + length * cos_h
+                        ny = py + length * sin_h
+                    event = EVENT_NONE
+                    reward = 0.0
+                    if nx < -arena or nx > arena or ny < -arena or ny > arena:
+                        event = EVENT_WALL
+                        reward = wall
+                        walls += 1
+                    else:
+                        px = nx
+                        py = ny
+                        if _inside(world, nx, ny, disc_sq, half, centres):
+                            event = EVENT_REWARD
+                            reward = goal
+                            rewards += 1
+                    if moving:
+                        angle = 2.0 * math.pi * ((t + 1) % period) / period
+                        centres[0, 0] = wp[W_MOVING_RADIUS] * math.cos(angle)
+                        centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
+                    moved = True
+
+            # ---- observe; value store: observation x -> row (SPEC section 4)
+            _observe(world, px, py, ph, centres, norm, x)
+            created = False
+            if kind == KIND_LATTICE:
+                nrow = _lattice_cell(x, dim, lo, inv_w, n_div, coord)
+            elif kind == KIND_QBLOCK:
+                _lattice_cell(x, dim, lo, inv_w, n_div, coord)
+                nrow, created = _qblock_row(coord, dim, count, keys, table)
+            elif kind == KIND_SITES:
+                nrow = _candidate_nearest(x, dim, sites, glo, ginv, gdims, gstride, cstart,
+                                          cand)
+            else:
+                nrow = _radius_nearest(x, dim, sites, glo, gh, ginv, gdims, gstride, head,
+                                       nxt, r_sq, coord, off, acc, partial)
+                if nrow < 0:
+                    nrow = count[0]
+                    _radius_insert(x, dim, nrow, sites, origin, stage, glo, ginv, gdims,
+                                   gstride, head, nxt)
                     created = True
             if created:
-                for b in range(n_actions):
-                    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-                    q[nrow, b] = u * q_init
-                visits[nrow] = 0
-                count[0] = nrow + 1
-
-            if phase == 0 and not init:
+                s0, s1, s2, s3 = _new_row_values(nrow, q, visits, count, q_init,
+                                                 s0, s1, s2, s3)
+            relocated = False
+            if moved:
                 # -- Q-learning update (thesis 2.4): no bootstrap on a terminal entry
+                moved = False
                 target = reward
                 if not (terminal and event == EVENT_REWARD):
                     top = q[nrow, 0]
@@ -426,13 +485,63 @@ def run_turns(n, world, wp, geo, lp, policy,
                     tr_act[done] = a
                     tr_event[done] = event
                     tr_row[done] = row
-        row = nrow
-        if init:
-            init = False
-            continue
-        t += 1
-        done += 1
-    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
-    clock[0] = t
-    clock[1] = row
-    return done
+                t += 1
+                done += 1
+                if event == EVENT_REWARD:
+                    px, py, ph, s0, s1, s2, s3 = _relocate(world, arena, disc_sq, half,
+                                                           centres, ph, s0, s1, s2, s3)
+                    relocated = True
+            row = nrow
+        rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+        pos[0], pos[1], pos[2] = px, py, ph
+        counts[0] += rewards
+        counts[1] += walls
+        clock[0] = t
+        clock[1] = row
+        return done
+
+    turns.__doc__ = f"The turn loop for world {world}, store kind {kind} (see the module)."
+    return turns
+
+
+_BUGPOS_LATTICE, _BUGPOS_QBLOCK, _BUGPOS_SITES, _BUGPOS_RADIUS = (
+    _compile_loop(WORLD_BUGPOS, k) for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS))
+_BAITVIEW_LATTICE, _BAITVIEW_QBLOCK, _BAITVIEW_SITES, _BAITVIEW_RADIUS = (
+    _compile_loop(WORLD_BAITVIEW, k)
+    for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS))
+_LOOPS = {
+    (WORLD_BUGPOS, KIND_LATTICE): _BUGPOS_LATTICE, (WORLD_BUGPOS, KIND_QBLOCK): _BUGPOS_QBLOCK,
+    (WORLD_BUGPOS, KIND_SITES): _BUGPOS_SITES, (WORLD_BUGPOS, KIND_RADIUS): _BUGPOS_RADIUS,
+    (WORLD_BAITVIEW, KIND_LATTICE): _BAITVIEW_LATTICE,
+    (WORLD_BAITVIEW, KIND_QBLOCK): _BAITVIEW_QBLOCK,
+    (WORLD_BAITVIEW, KIND_SITES): _BAITVIEW_SITES,
+    (WORLD_BAITVIEW, KIND_RADIUS): _BAITVIEW_RADIUS,
+}
+
+
+def kernel(world: int, kind: int):
+    """The turn loop compiled for (world, store kind); the arguments of ``run_turns``.
+    Python callers use this one: only the pairs a process runs get compiled (once per machine,
+    numba's cache)."""
+    return _LOOPS[(world, kind)]
+
+
+@njit(cache=True)
+def run_turns(n, world, wp, geo, lp, policy, kind, *arrays):
+    """The turn loop for any (world, store kind), for compiled callers (``vqe.adapt.fast``):
+    dispatches to the specialised loop (compiling it compiles all eight)."""
+    if world == WORLD_BUGPOS:
+        if kind == KIND_LATTICE:
+            return _BUGPOS_LATTICE(n, world, wp, geo, lp, policy, kind, *arrays)
+        if kind == KIND_QBLOCK:
+            return _BUGPOS_QBLOCK(n, world, wp, geo, lp, policy, kind, *arrays)
+        if kind == KIND_SITES:
+            return _BUGPOS_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
+        return _BUGPOS_RADIUS(n, world, wp, geo, lp, policy, kind, *arrays)
+    if kind == KIND_LATTICE:
+        return _BAITVIEW_LATTICE(n, world, wp, geo, lp, policy, kind, *arrays)
+    if kind == KIND_QBLOCK:
+        return _BAITVIEW_QBLOCK(n, world, wp, geo, lp, policy, kind, *arrays)
+    if kind == KIND_SITES:
+        return _BAITVIEW_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
+    return _BAITVIEW_RADIUS(n, world, wp, geo, lp, policy, kind, *arrays)
