@@ -104,44 +104,59 @@ def _c6(df, budget):
 
 
 def _c7(df, budget):
+    """From ch5_m2_rotation (N = 3, 4, 6); the N = 4 part also from ch5_m2_rotation360 (the
+    lattice turned all the way round against actions at 45 degrees), when it ran."""
     sub, used = experiment_frame(df, "ch5_m2_rotation", budget)
-    d_contrast = ("ch5_m2_rotation, N = {N}, store.n = {n}: per-trial mean reward over all "
-                  "episodes, pooled by offset = |VQE angle - action angle| folded by 360/N; "
-                  "offset {b} minus offset 0")
-    d_best = ("ch5_m2_rotation, N = {N}, store.n = {n}: as above; mean at offset {b} minus the "
-              "highest mean among offsets more than 5 degrees away")
-    d_low = ("ch5_m2_rotation, N = 4, store.n = {n}: as above; the lowest mean among offsets "
-             "above 5 degrees minus the mean at offset 0")
+    full, used360 = experiment_frame(df, "ch5_m2_rotation360", budget)
+    sources = ("ch5_m2_rotation", "ch5_m2_rotation360")
+    checks = []
     if sub.empty:
-        checks = [claims.not_run(f"N={N}", d_contrast.format(N=N, n="10, 20", b=b))
-                  for N, b in BEST_OFFSET.items()]
-        return claims.Claim("C7", CHAPTER, C7, ("ch5_m2_rotation",), checks, used)
+        checks += [claims.not_run(f"N={N}", _C7_CONTRAST.format(
+            exp="ch5_m2_rotation", N=N, n="10, 20", b=int(b))) for N, b in BEST_OFFSET.items()]
+    else:
+        checks += _c7_checks(sub, "ch5_m2_rotation", BEST_OFFSET)
+    if not full.empty:
+        checks += _c7_checks(full, "ch5_m2_rotation360", {4: BEST_OFFSET[4]}, " (360)")
+    return claims.Claim("C7", CHAPTER, C7, sources, checks, used or used360)
+
+
+_C7_CONTRAST = ("{exp}, N = {N}, store.n = {n}: per-trial mean reward over all episodes, pooled "
+                "by offset = |VQE angle - action angle| folded by 360/N; offset {b} minus offset 0")
+_C7_BEST = ("{exp}, N = {N}, store.n = {n}: as above; mean at offset {b} minus the highest mean "
+            "among offsets more than 5 degrees away")
+_C7_LOW = ("{exp}, N = 4, store.n = {n}: as above; the lowest mean among offsets above 5 "
+           "degrees minus the mean at offset 0")
+
+
+def _c7_checks(sub, exp, best_by_n, tag=""):
+    """C7's checks on one experiment's records: per N and lattice size, the claimed offset
+    against offset 0, the claimed offset highest, and (N = 4) offset 0 lowest."""
     sub = with_offset(sub).assign(**{"store.n": param(sub, "store.n", 0),
                                      "env.n_actions": param(sub, "env.n_actions", 4)})
     checks = []
-    for N, best in BEST_OFFSET.items():
+    for N, best in best_by_n.items():
         for n in _sizes(sub):
             part = sub[(sub["env.n_actions"] == N) & (sub["store.n"] == n)]
-            fmt = dict(N=N, n=int(n), b=int(best))
+            fmt = dict(exp=exp, N=N, n=int(n), b=int(best))
             if part.empty:
-                checks.append(claims.not_run(f"N={N}, n={int(n)}: {int(best)} > 0",
-                                             d_contrast.format(**fmt)))
+                checks.append(claims.not_run(f"N={N}, n={int(n)}: {int(best)} > 0{tag}",
+                                             _C7_CONTRAST.format(**fmt)))
                 continue
             table = per_trial(part, ["offset"], "rewards", "all")
             levels, groups = _levels(table, "offset")
             by = dict(zip(levels, groups, strict=True))
-            checks.append(claims.directional(f"N={N}, n={int(n)}: {int(best)} > 0",
-                                             d_contrast.format(**fmt),
+            checks.append(claims.directional(f"N={N}, n={int(n)}: {int(best)} > 0{tag}",
+                                             _C7_CONTRAST.format(**fmt),
                                              by.get(best, np.array([])), by.get(0.0, np.array([])),
                                              MARGIN))
-            checks.append(claims.extremal(f"N={N}, n={int(n)}: highest at {int(best)}",
-                                          d_best.format(**fmt), levels, groups, best, TOLERANCE,
+            checks.append(claims.extremal(f"N={N}, n={int(n)}: highest at {int(best)}{tag}",
+                                          _C7_BEST.format(**fmt), levels, groups, best, TOLERANCE,
                                           +1, MARGIN, "rewards/episode"))
             if N == 4:
-                checks.append(claims.extremal(f"N=4, n={int(n)}: lowest at 0",
-                                              d_low.format(**fmt), levels, groups, 0.0,
+                checks.append(claims.extremal(f"N=4, n={int(n)}: lowest at 0{tag}",
+                                              _C7_LOW.format(**fmt), levels, groups, 0.0,
                                               TOLERANCE, -1, MARGIN, "rewards/episode"))
-    return claims.Claim("C7", CHAPTER, C7, ("ch5_m2_rotation",), checks, used)
+    return checks
 
 
 def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list[figures.Figure]:

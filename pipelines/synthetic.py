@@ -84,7 +84,7 @@ def _points(effect: bool, angle_step: int) -> list[tuple[str, dict, dict]]:
                     add("ch5_m2_rotation", {"store.name": "vqe", "store.n": n, "store.angle": v,
                                             "env.action_angle": a, "env.n_actions": n_act,
                                             "env.name": "model2"}, level, states=n * n)
-        for v in range(0, 361, 2 * angle_step):
+        for v in range(0, 361, angle_step):
             off = float(fold_offset(v, 45, 4))
             add("ch5_m2_rotation360", {"store.name": "vqe", "store.n": n, "store.angle": v,
                                        "env.action_angle": 45, "env.n_actions": 4,
