@@ -9,12 +9,14 @@ random steps), Q values of a row created for s' (one per action), relocation (2 
 the heading in Model I), Q values of a row created after relocation. ``vqe.twin`` is this loop
 in plain Python, draw for draw.
 
-How it is compiled: the steps are small ``inline="always"`` functions, which numba pastes into
-the loop (a real call would cost a reference-count round trip, ~25 ns here, for every array it
-is handed, more than a turn of Model II). The loop is compiled once per (world, store kind)
-pair (``kernel``), with both as constants, so the branches of the other worlds and stores are
-compiled away and Model II's 2-D observation is unrolled. The agent's position, the random
-state and the counters live in local scalars during the call.
+How it is compiled: the loop is compiled once per (world, store kind) pair (``kernel``), with
+both as constants, so the branches of the other worlds and stores are compiled away and Model
+II's 2-D observation is unrolled; the agent's position, the random state and the counters live
+in local scalars during the call. Every step of a turn is written out in the loop: numba wraps
+a function call, even an ``inline="always"`` one, in reference-count updates of each array it
+is handed (atomic, ~5 ns each here; they took 40 % of a Model II turn when the steps were
+inline functions), so only the rare steps (relocation, a new row, softmax / roulette) are
+functions.
 
 Arguments of every entry (``run_turns`` and the ``kernel(world, kind)`` functions): ``n``
 turns to run; ``world`` WORLD_BUGPOS | WORLD_BAITVIEW; ``wp`` world parameters (layouts
@@ -149,21 +151,11 @@ def relocate(world, wp, rng, pos, centres):
 
 
 @njit(cache=True, inline="always")
-def _select(policy, q, row, epsilon, temperature, weights, s0, s1, s2, s3):
-    """Action selection (thesis 2.5): epsilon-greedy (ties -> lowest action), softmax or
-    roulette over Q(row, .). Returns (action, s0, s1, s2, s3)."""
+def _select_weighted(policy, q, row, u, temperature, weights):
+    """Softmax or roulette selection (thesis 2.5) over Q(row, .) with the draw u in [0, 1):
+    the first action whose cumulative weight exceeds u * total (uniform when all weights are
+    zero). Epsilon-greedy is written out in the loop."""
     n_actions = q.shape[1]
-    a = 0
-    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-    if policy == POLICY_EGREEDY:
-        if u < epsilon:
-            u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
-            a = min(int(u * n_actions), n_actions - 1)
-        else:
-            for b in range(1, n_actions):
-                if q[row, b] > q[row, a]:
-                    a = b
-        return a, s0, s1, s2, s3
     if policy == POLICY_SOFTMAX:
         top = q[row, 0]
         for b in range(1, n_actions):
@@ -180,133 +172,17 @@ def _select(policy, q, row, epsilon, temperature, weights, s0, s1, s2, s3):
     for b in range(n_actions):
         total += weights[b]
     if total <= 0.0:
-        return min(int(u * n_actions), n_actions - 1), s0, s1, s2, s3
+        return min(int(u * n_actions), n_actions - 1)
     target = u * total
     cum = 0.0
-    a = n_actions - 1
     for b in range(n_actions):
         cum += weights[b]
         if target < cum:
-            a = b
-            break
-    return a, s0, s1, s2, s3
+            return b
+    return n_actions - 1
 
 
 # ---------------------------------------------------------------- value stores (SPEC section 4)
-@njit(cache=True, inline="always")
-def _lattice_cell(x, dim, lo, inv_w, n_div, coord):
-    """Lattice cell of x: coordinates into coord, returns the row-major index (dim 0 fastest)."""
-    cell = 0
-    mult = 1
-    for d in range(dim):
-        # truncation equals floor here: negative values clamp to 0 either way
-        c = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
-        coord[d] = c
-        cell += c * mult
-        mult *= n_div
-    return cell
-
-
-@njit(cache=True, inline="always")
-def _qblock_row(coord, dim, count, keys, table):
-    """Q-Block: the row of cell coord (open addressing, linear probing); a new row is
-    appended when the cell is new. Returns (row, created)."""
-    h = np.uint64(0)
-    for d in range(dim):
-        h = hash_step(h, coord[d])
-    mask = np.uint64(table.shape[0] - 1)
-    slot = hash_final(h) & mask
-    while True:
-        entry = table[slot]
-        if entry == 0:
-            row = count[0]
-            for d in range(dim):
-                keys[row, d] = coord[d]
-            table[slot] = row + 1
-            return row, True
-        same = True
-        for d in range(dim):
-            if keys[entry - 1, d] != coord[d]:
-                same = False
-                break
-        if same:
-            return entry - 1, False
-        slot = (slot + np.uint64(1)) & mask
-
-
-@njit(cache=True, inline="always")
-def _candidate_nearest(x, dim, sites, glo, ginv, gdims, gstride, cstart, cand):
-    """VQE set: the nearest site among x's bucket's candidates (ties -> lowest index)."""
-    cell = 0
-    for d in range(dim):
-        cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
-    best = np.inf
-    row = -1
-    for m in range(cstart[cell], cstart[cell + 1]):
-        j = cand[m]
-        dist = 0.0
-        for d in range(dim):
-            diff = x[d] - sites[j, d]
-            dist += diff * diff
-        if dist < best:
-            best = dist
-            row = j
-    return row
-
-
-@njit(cache=True, inline="always")
-def _radius_nearest(x, dim, sites, glo, gh, ginv, gdims, gstride, head, nxt, r_sq, coord, off,
-                    acc, partial):
-    """VQE with radius: the nearest site within radius of x (ties -> lowest index), -1 if none.
-    Only sites within radius decide (a farther nearest site means a new one), and buckets are
-    wider than the radius, so x's bucket and its neighbours at offset -1 / +1 in each
-    dimension hold them all: those are searched, own bucket first (offsets 0, -1, +1 per
-    dimension), skipping a bucket whose box lies farther from x than the best distance so far
-    (at first the radius)."""
-    for d in range(dim):
-        coord[d] = bucket_coord(x[d], glo[d], ginv[d], gdims[d])
-    best = r_sq
-    row = -1
-    level = 0
-    off[0] = -1
-    partial[0] = 0.0
-    while level >= 0:
-        off[level] += 1
-        if off[level] > 2:
-            level -= 1
-            continue
-        o = -1 if off[level] == 1 else (1 if off[level] == 2 else 0)
-        c = coord[level] + o
-        if c < 0 or c >= gdims[level]:
-            continue
-        gap = 0.0
-        if o < 0:
-            gap = max(0.0, x[level] - (glo[level] + (c + 1) * gh[level]))
-        elif o > 0:
-            gap = max(0.0, (glo[level] + c * gh[level]) - x[level])
-        p = partial[level] + gap * gap
-        if p > best:
-            continue
-        cell = c * gstride[level] + (acc[level - 1] if level > 0 else 0)
-        if level < dim - 1:
-            acc[level] = cell
-            partial[level + 1] = p
-            level += 1
-            off[level] = -1
-            continue
-        j = head[cell]
-        while j >= 0:
-            dist = 0.0
-            for d in range(dim):
-                diff = x[d] - sites[j, d]
-                dist += diff * diff
-            if dist < best or (dist == best and (row < 0 or j < row)):
-                best = dist
-                row = j
-            j = nxt[j]
-    return row
-
-
 @njit(cache=True, inline="always")
 def _radius_insert(x, dim, row, sites, origin, stage, glo, ginv, gdims, gstride, head, nxt):
     """VQE with radius: site ``row`` at x, appended to its bucket's list (indices grow, so the
@@ -377,6 +253,8 @@ def _compile_loop(world, kind, fixed_dim=0):
         norm = wp[W_NORM]
         period = int(wp[W_MOVING_PERIOD]) if moving else 1
         disc_sq = wp[W_RADIUS] * wp[W_RADIUS]
+        n_baits = geo.shape[0]
+        mask = np.uint64(table.shape[0] - 1)
         cached_heading = np.nan
         cos_h = 1.0
         sin_h = 0.0
@@ -407,8 +285,19 @@ def _compile_loop(world, kind, fixed_dim=0):
                     if record:
                         for d in range(dim):
                             tr_obs[done, d] = x[d]
-                    a, s0, s1, s2, s3 = _select(policy, q, row, epsilon, temperature, weights,
-                                                s0, s1, s2, s3)
+                    # ---- action selection (thesis 2.5): epsilon-greedy, ties -> lowest action
+                    u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+                    a = 0
+                    if policy == POLICY_EGREEDY:
+                        if u < epsilon:
+                            u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
+                            a = min(int(u * n_actions), n_actions - 1)
+                        else:
+                            for b in range(1, n_actions):
+                                if q[row, b] > q[row, a]:
+                                    a = b
+                    else:
+                        a = _select_weighted(policy, q, row, u, temperature, weights)
 
                     # ---- move (SPEC 3.1, 3.2)
                     if world == WORLD_BUGPOS:
@@ -438,7 +327,16 @@ def _compile_loop(world, kind, fixed_dim=0):
                     else:
                         px = nx
                         py = ny
-                        if _inside(world, nx, ny, disc_sq, half, centres):
+                        inside = False
+                        if world == WORLD_BUGPOS:
+                            inside = nx * nx + ny * ny <= disc_sq
+                        else:
+                            for k in range(n_baits):
+                                if (abs(nx - centres[k, 0]) <= half
+                                        and abs(ny - centres[k, 1]) <= half):
+                                    inside = True
+                                    break
+                        if inside:
                             event = EVENT_REWARD
                             reward = goal
                             rewards += 1
@@ -448,20 +346,115 @@ def _compile_loop(world, kind, fixed_dim=0):
                         centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
                     moved = True
 
-            # ---- observe; value store: observation x -> row (SPEC section 4)
-            _observe(world, px, py, ph, centres, norm, x)
-            created = False
-            if kind == KIND_LATTICE:
-                nrow = _lattice_cell(x, dim, lo, inv_w, n_div, coord)
-            elif kind == KIND_QBLOCK:
-                _lattice_cell(x, dim, lo, inv_w, n_div, coord)
-                nrow, created = _qblock_row(coord, dim, count, keys, table)
-            elif kind == KIND_SITES:
-                nrow = _candidate_nearest(x, dim, sites, glo, ginv, gdims, gstride, cstart,
-                                          cand)
+            # ---- observe (SPEC 3.2, as _observe); value store: observation x -> row (SPEC 4)
+            if world == WORLD_BUGPOS:
+                x[0] = px
+                x[1] = py
             else:
-                nrow = _radius_nearest(x, dim, sites, glo, gh, ginv, gdims, gstride, head,
-                                       nxt, r_sq, coord, off, acc, partial)
+                for k in range(n_baits):
+                    dx = centres[k, 0] - px
+                    dy = centres[k, 1] - py
+                    x[2 * k] = math.sqrt(dx * dx + dy * dy) / norm
+                    theta = math.atan2(dy, dx) / _DEG - ph
+                    x[2 * k + 1] = mod360(theta + 180.0) / 360.0
+            created = False
+            nrow = -1
+            if kind == KIND_LATTICE or kind == KIND_QBLOCK:
+                # lattice cell, dim 0 fastest; truncation equals floor here (negative values
+                # clamp to 0 either way)
+                nrow = 0
+                mult = 1
+                for d in range(dim):
+                    c = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
+                    coord[d] = c
+                    nrow += c * mult
+                    mult *= n_div
+                if kind == KIND_QBLOCK:
+                    # Q-Block: open addressing, linear probing; a new cell appends a row
+                    h = np.uint64(0)
+                    for d in range(dim):
+                        h = hash_step(h, coord[d])
+                    slot = hash_final(h) & mask
+                    while True:
+                        entry = table[slot]
+                        if entry == 0:
+                            nrow = count[0]
+                            for d in range(dim):
+                                keys[nrow, d] = coord[d]
+                            table[slot] = nrow + 1
+                            created = True
+                            break
+                        same = True
+                        for d in range(dim):
+                            if keys[entry - 1, d] != coord[d]:
+                                same = False
+                                break
+                        if same:
+                            nrow = entry - 1
+                            break
+                        slot = (slot + np.uint64(1)) & mask
+            elif kind == KIND_SITES:
+                # VQE set: nearest among the candidates of x's bucket (ties -> lowest index)
+                cell = 0
+                for d in range(dim):
+                    cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                best = np.inf
+                for m in range(cstart[cell], cstart[cell + 1]):
+                    j = cand[m]
+                    dist = 0.0
+                    for d in range(dim):
+                        diff = x[d] - sites[j, d]
+                        dist += diff * diff
+                    if dist < best:
+                        best = dist
+                        nrow = j
+            else:
+                # VQE with radius: the nearest site within radius, else a new site at x. Only
+                # sites within radius decide, and buckets are wider than the radius, so x's
+                # bucket and its neighbours at offset -1 / +1 per dimension hold them all:
+                # searched own bucket first (offsets 0, -1, +1 per dimension, an odometer over
+                # the dimensions), skipping a bucket whose box lies farther from x than the
+                # best distance so far (at first the radius).
+                for d in range(dim):
+                    coord[d] = bucket_coord(x[d], glo[d], ginv[d], gdims[d])
+                best = r_sq
+                level = 0
+                off[0] = -1
+                partial[0] = 0.0
+                while level >= 0:
+                    off[level] += 1
+                    if off[level] > 2:
+                        level -= 1
+                        continue
+                    o = -1 if off[level] == 1 else (1 if off[level] == 2 else 0)
+                    c = coord[level] + o
+                    if c < 0 or c >= gdims[level]:
+                        continue
+                    gap = 0.0
+                    if o < 0:
+                        gap = max(0.0, x[level] - (glo[level] + (c + 1) * gh[level]))
+                    elif o > 0:
+                        gap = max(0.0, (glo[level] + c * gh[level]) - x[level])
+                    p = partial[level] + gap * gap
+                    if p > best:
+                        continue
+                    cell = c * gstride[level] + (acc[level - 1] if level > 0 else 0)
+                    if level < dim - 1:
+                        acc[level] = cell
+                        partial[level + 1] = p
+                        level += 1
+                        off[level] = -1
+                        continue
+                    j = head[cell]
+                    while j >= 0:
+                        dist = 0.0
+                        for d in range(dim):
+                            diff = x[d] - sites[j, d]
+                            dist += diff * diff
+                        if dist < best or (dist == best and (nrow < 0 or j < nrow)):
+                            best = dist
+                            nrow = j
+                        j = nxt[j]
                 if nrow < 0:
                     nrow = count[0]
                     _radius_insert(x, dim, nrow, sites, origin, stage, glo, ginv, gdims,
