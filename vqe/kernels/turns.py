@@ -256,6 +256,7 @@ def _compile_loop(world, kind, fixed_dim=0):
         n_baits = geo.shape[0]
         mask = np.uint64(table.shape[0] - 1)
         cached_heading = np.nan
+        memo = np.full((16, 3), np.nan)  # (heading, cos, sin) by 30-degree sector
         cos_h = 1.0
         sin_h = 0.0
         row = clock[1]
@@ -312,10 +313,19 @@ def _compile_loop(world, kind, fixed_dim=0):
                         if random_step:
                             u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
                             length = step_min + step_span * u
-                        if ph != cached_heading:  # same values as recomputing every turn
+                        if ph != cached_heading:
+                            # cos and sin of the heading, remembered per 30-degree sector:
+                            # turns of +-30 degrees keep revisiting the same few headings
+                            # (a hit needs the identical value: the numbers are those of
+                            # recomputing every turn)
                             cached_heading = ph
-                            cos_h = math.cos(ph * _DEG)
-                            sin_h = math.sin(ph * _DEG)
+                            slot = int(ph * (1.0 / 30.0)) & 15
+                            if memo[slot, 0] == ph:
+                                cos_h, sin_h = memo[slot, 1], memo[slot, 2]
+                            else:
+                                cos_h = math.cos(ph * _DEG)
+                                sin_h = math.sin(ph * _DEG)
+                                memo[slot, 0], memo[slot, 1], memo[slot, 2] = ph, cos_h, sin_h
                         nx = px + length * cos_h
                         ny = py + length * sin_h
                     event = EVENT_NONE
