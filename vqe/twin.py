@@ -1,7 +1,7 @@
 """The plain-Python twin of the compiled trial: the thesis's algorithm, written to be read.
 
 Same setup (``vqe.trial.build_store``'s sites, the same seeds) and the same random stream,
-draw for draw, as ``vqe.kernels.turns.run_turns``, so the two produce identical numbers; the
+draw for draw, as the loops of ``vqe.kernels.turns``, so the two produce identical numbers; the
 tests hold them to that. It is about a hundred times slower: use it to check, not to run.
 
 Per turn (thesis 2.4, SPEC 2): choose a in state s (epsilon-greedy / softmax / roulette), move,

@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-from vqe.kernels.turns import run_turns
+from vqe.kernels.turns import run_site_turns
 
 MAX_DIM = 8  # numpy sums <= 8 terms sequentially; beyond that the twins are used
 EVENT_REWARD = 1
@@ -668,7 +668,7 @@ R_TURNS, R_GROUP, R_MERGE, R_ROOM = 0, 1, 2, 3
 def drive(ctl, world, wp, geo, lp, policy, st, rng, pos, clock, counts, trace, pipe, greedy,
           since):
     """The chunk loop of an adaptive trial: chunks of ``store.adapt.chunk`` turns back to back,
-    each the turn kernel (``vqe.kernels.turns.run_turns``, with a trace) followed by what the
+    each the turn kernel (``vqe.kernels.turns.run_site_turns``, with a trace) followed by what the
     controllers do with a chunk that cannot change the site set -- the STV pipe (extraction,
     acceptance, Model II's block votes), the integration method's greedy tracker
     (``GreedyTracker.update``) and its round clock -- until the first chunk end at which a
@@ -708,7 +708,7 @@ def drive(ctl, world, wp, geo, lp, policy, st, rng, pos, clock, counts, trace, p
             if need > p_act.shape[0] or need + state[S_QUEUED] > qact.shape[0]:
                 reason = R_ROOM
                 break
-        run_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits, st.lo,
+        run_site_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits, st.lo,
                   st.inv_w, st.n, st.keys, st.table, st.sites, st.origin, st.stage, st.glo,
                   st.gh, st.ginv, st.gdims, st.gstride, st.head, st.nxt, st.cstart, st.cand,
                   st.params, rng, pos, clock, counts, obs[:k], nobs[:k], act[:k], event[:k],

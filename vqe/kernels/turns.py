@@ -18,7 +18,7 @@ is handed (atomic, ~5 ns each here; they took 40 % of a Model II turn when the s
 inline functions), so only the rare steps (relocation, a new row, softmax / roulette) are
 functions.
 
-Arguments of every entry (``run_turns`` and the ``kernel(world, kind)`` functions): ``n``
+Arguments of every entry (the ``kernel(world, kind)`` loops, ``run_site_turns``): ``n``
 turns to run; ``world`` WORLD_BUGPOS | WORLD_BAITVIEW; ``wp`` world parameters (layouts
 below); ``geo`` (k, 2): Model II action directions (cos, sin) or the bait centres; ``lp``
 (alpha, gamma, epsilon, temperature); ``policy`` POLICY_*; the StoreArrays fields in order
@@ -511,20 +511,10 @@ def _compile_loop(world, kind, fixed_dim=0):
     return turns
 
 
-_BUGPOS_LATTICE, _BUGPOS_QBLOCK, _BUGPOS_SITES, _BUGPOS_RADIUS = (
-    _compile_loop(WORLD_BUGPOS, k) for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS))
-_BAITVIEW_LATTICE, _BAITVIEW_QBLOCK, _BAITVIEW_SITES, _BAITVIEW_RADIUS = (
-    _compile_loop(WORLD_BAITVIEW, k)
-    for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS))
-_LOOPS = {
-    (WORLD_BUGPOS, KIND_LATTICE): _BUGPOS_LATTICE, (WORLD_BUGPOS, KIND_QBLOCK): _BUGPOS_QBLOCK,
-    (WORLD_BUGPOS, KIND_SITES): _BUGPOS_SITES, (WORLD_BUGPOS, KIND_RADIUS): _BUGPOS_RADIUS,
-    (WORLD_BAITVIEW, KIND_LATTICE): _BAITVIEW_LATTICE,
-    (WORLD_BAITVIEW, KIND_QBLOCK): _BAITVIEW_QBLOCK,
-    (WORLD_BAITVIEW, KIND_SITES): _BAITVIEW_SITES,
-    (WORLD_BAITVIEW, KIND_RADIUS): _BAITVIEW_RADIUS,
-}
-
+_LOOPS = {(w, k): _compile_loop(w, k) for w in (WORLD_BUGPOS, WORLD_BAITVIEW)
+          for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS)}
+_BUGPOS_SITES = _LOOPS[(WORLD_BUGPOS, KIND_SITES)]
+_BAITVIEW_SITES = _LOOPS[(WORLD_BAITVIEW, KIND_SITES)]
 
 # Loops for one observation size: the bait world with two baits (4-D, thesis chapter 4's VQE
 # with radius) spends most of a turn in distances, which unrolled run ~25 % faster.
@@ -533,27 +523,16 @@ _FIXED_DIM_LOOPS = {(WORLD_BAITVIEW, KIND_RADIUS, 4): _compile_loop(WORLD_BAITVI
 
 def kernel(world: int, kind: int, dim: int = 0):
     """The turn loop compiled for (world, store kind) and, where one exists, for observations
-    of ``dim`` dimensions; the arguments of ``run_turns``. Python callers use this one: only
+    of ``dim`` dimensions (arguments: the module docstring). Python callers use this: only
     the loops a process runs get compiled (once per machine, numba's cache)."""
     return _FIXED_DIM_LOOPS.get((world, kind, dim)) or _LOOPS[(world, kind)]
 
 
 @njit(cache=True)
-def run_turns(n, world, wp, geo, lp, policy, kind, *arrays):
-    """The turn loop for any (world, store kind), for compiled callers (``vqe.adapt.fast``):
-    dispatches to the specialised loop (compiling it compiles all eight)."""
+def run_site_turns(n, world, wp, geo, lp, policy, kind, *arrays):
+    """The turn loop of a fixed VQE set (KIND_SITES) in either world, for compiled callers
+    (``vqe.adapt.fast``, whose stores are VQE sets between changes); same arguments as the
+    ``kernel`` loops. Compiles the two loops it dispatches to."""
     if world == WORLD_BUGPOS:
-        if kind == KIND_LATTICE:
-            return _BUGPOS_LATTICE(n, world, wp, geo, lp, policy, kind, *arrays)
-        if kind == KIND_QBLOCK:
-            return _BUGPOS_QBLOCK(n, world, wp, geo, lp, policy, kind, *arrays)
-        if kind == KIND_SITES:
-            return _BUGPOS_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
-        return _BUGPOS_RADIUS(n, world, wp, geo, lp, policy, kind, *arrays)
-    if kind == KIND_LATTICE:
-        return _BAITVIEW_LATTICE(n, world, wp, geo, lp, policy, kind, *arrays)
-    if kind == KIND_QBLOCK:
-        return _BAITVIEW_QBLOCK(n, world, wp, geo, lp, policy, kind, *arrays)
-    if kind == KIND_SITES:
-        return _BAITVIEW_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
-    return _BAITVIEW_RADIUS(n, world, wp, geo, lp, policy, kind, *arrays)
+        return _BUGPOS_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
+    return _BAITVIEW_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
