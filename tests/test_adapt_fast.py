@@ -181,3 +181,106 @@ def test_compiled_chunk_loop_equals_python_loop(cfg, monkeypatch):
     for k, v in ref.extra.items():
         assert np.array_equal(fast.extra[k], v, equal_nan=True), k
     assert fast.extra["added"].sum() > 0
+
+
+def test_lbg_growth_leaves_the_generator_as_the_python_loop():
+    """The compiled growth loop draws its directions ahead and sets the stream back."""
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        centres = rng.random((int(rng.integers(2, 15)), 2))
+        pts = centres[rng.integers(0, len(centres), 800)] + rng.normal(0, 0.02, (800, 2))
+        r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
+        a = lbg(pts, 40, r1, spread=0.01, fast=True)
+        b = lbg(pts, 40, r2, spread=0.01, fast=False)
+        assert a.codebook.shape[0] > 8  # many splits: more than one block of directions
+        assert np.array_equal(a.codebook, b.codebook) and a.iterations == b.iterations
+        assert r1.bit_generator.state == r2.bit_generator.state
+
+
+def test_min_distance_select_twins():
+    from vqe.adapt.blocks import min_distance_select, min_distance_select_reference
+
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        dim = 1 + trial % 3
+        cand = np.round(rng.random((int(rng.integers(0, 40)), dim)) * 10) / 10  # ties
+        existing = np.round(rng.random((int(rng.integers(0, 30)), dim)) * 10) / 10
+        ratio, limit = float(rng.choice([0.0, 0.5, 1.0, 3.0])), int(rng.integers(0, 50))
+        got = min_distance_select(cand, existing, ratio, limit, fast=True)
+        dmin = min_pairwise_distance(existing)
+        radius = 0.0 if not np.isfinite(dmin) else ratio * dmin
+        want = (min_distance_select_reference(cand, existing, radius, limit)
+                if len(cand) and limit > 0 else np.zeros(0, np.int64))
+        assert got.dtype == want.dtype and np.array_equal(got, want)
+        assert np.array_equal(min_distance_select(cand, existing, ratio, limit, fast=False),
+                              want)
+
+
+def test_nearest_after_merge_equals_nearest_sites():
+    from vqe.adapt.fast import nearest_after_merge, nearest_sites
+    from vqe.adapt.integrate import apply_merges
+    from vqe.adapt.siteset import SiteSet
+
+    rng = np.random.default_rng(5)
+    for _ in range(30):
+        s = int(rng.integers(4, 120))
+        sites = np.round(rng.random((s, 2)) * 12) / 12  # duplicates and ties
+        cur = SiteSet(sites, rng.random((s, 3)), np.ones(s, np.int8), np.zeros(s, np.int16),
+                      np.arange(s))
+        perm = rng.permutation(s)[: 2 * int(rng.integers(0, s // 2 + 1))]
+        pairs = perm.reshape(-1, 2)
+        new = apply_merges(cur, pairs, 1)
+        probe = np.round(rng.random((3000, 2)) * 24) / 24
+        near0 = nearest_sites(probe, cur.sites)
+        n_rest = int(np.sum(new.keep >= 0))
+        got = nearest_after_merge(probe, near0, new.old_to_new(s), new.sites, n_rest)
+        assert np.array_equal(got, nearest_sites(probe, new.sites))
+
+
+def test_integration_rounds_use_the_reference_over_integration():
+    """The controller's cached probe rows and Delaunay edges give what the plain functions
+    give, round after round."""
+    import vqe.adapt.controller as ctl
+
+    calls = []
+    plain_over, plain_pairs = ctl.over_integration, ctl.merge_pairs
+
+    def pairs(*args, edges=None, **kw):
+        got = plain_pairs(*args, edges=edges, **kw)
+        assert np.array_equal(got, plain_pairs(*args, **kw))
+        return got
+
+    orig = ctl.IntegrationController._over_integration
+
+    def over(self, cur, new):
+        got = orig(self, cur, new)
+        calls.append(got)
+        assert got == plain_over(cur, new, self.probe)
+        return got
+
+    cfg = _cfg("model1", "integration", 4, 20000, merge_min_added=60, merge_target=30,
+               merge_every=2000, merge_stable_turns=2000)
+    mp = pytest.MonkeyPatch()
+    mp.setattr(ctl, "merge_pairs", pairs)
+    mp.setattr(ctl.IntegrationController, "_over_integration", over)
+    try:
+        run_trial(cfg, 0)
+    finally:
+        mp.undo()
+    assert len(calls) >= 3
+
+
+def test_delaunay_edges_are_the_unique_sorted_rows():
+    from scipy.spatial import Delaunay
+
+    from vqe.adapt.integrate import delaunay_edges
+
+    rng = np.random.default_rng(2)
+    for n, d in [(3, 2), (4, 2), (50, 2), (300, 2), (40, 3)]:
+        sites = rng.random((n, d))
+        simp = Delaunay(sites).simplices
+        k = simp.shape[1]
+        pairs = np.concatenate([simp[:, [a, b]] for a in range(k) for b in range(a + 1, k)])
+        want = np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
+        got = delaunay_edges(sites)
+        assert got.dtype == want.dtype and np.array_equal(got, want)

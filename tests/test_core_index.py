@@ -45,3 +45,38 @@ def test_site_coordinates_follow_the_lattice_cell_order():
     assert sites[0] == pytest.approx((-200 / 3, -200 / 3))
     assert sites[1] == pytest.approx((0.0, -200 / 3))  # dimension 0 fastest
     assert sites[3] == pytest.approx((-200 / 3, 0.0))
+
+
+def test_compiled_candidate_lists_equal_the_k_d_tree_build():
+    """Small sets are built by a compiled scan; the arrays are the k-d tree build's exactly,
+    ties at bucket centres (asked of the tree) included."""
+    from vqe.stores.index import (
+        bounding_box,
+        candidate_lists,
+        candidate_lists_reference,
+        grid_spec,
+        spacing_cell,
+    )
+
+    rng = np.random.default_rng(11)
+    cases = [(lattice_sites(n, LO, HI), LO, HI) for n in (1, 2, 3, 10, 13, 14)]
+    cases += [(rotate_sites(lattice_sites(12, LO, HI), a, np.zeros(2)), LO, HI)
+              for a in (5.0, 30.0, 45.0)]
+    cases.append((np.vstack([lattice_sites(10, LO, HI)] * 2), LO, HI))  # duplicates
+    for dim in (1, 2, 3, 4):
+        lo, hi = np.zeros(dim), np.ones(dim)
+        for n in (1, 5, 60, 300):
+            cases.append((rng.random((n, dim)), lo, hi))
+            cases.append((np.round(rng.random((n, dim)) * 4) / 4, lo, hi))  # ties
+    tied = 0
+    for sites, lo, hi in cases:
+        glo, ghi = bounding_box(sites, lo, hi)
+        dim = sites.shape[1]
+        g = grid_spec(glo, ghi, spacing_cell(len(sites), glo, ghi) / 4.0 ** (1.0 / dim))
+        got, want = candidate_lists(sites, g), candidate_lists_reference(sites, g)
+        for a, b in zip(got, want, strict=True):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+        from vqe.stores.index import _TIE, _scan_nearest
+
+        tied += int(np.sum(_scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride, _TIE) < 0))
+    assert tied > 0  # the tree's tie-breaking was exercised

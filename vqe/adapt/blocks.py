@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fast import MAX_DIM, min_pair_sq, votes_add
+from .fast import MAX_DIM, min_pair_sq, select_far, votes_add
 from .stv import Stvs
 
 POINTS = ("mid", "start", "end")
@@ -148,13 +148,16 @@ def min_pairwise_distance(sites: np.ndarray, fast: bool | None = None) -> float:
 
 
 def min_distance_select(candidates: np.ndarray, existing: np.ndarray, ratio: float,
-                        limit: int, dmin: float | None = None) -> np.ndarray:
+                        limit: int, dmin: float | None = None,
+                        fast: bool | None = None) -> np.ndarray:
     """Indices of the candidates accepted, in order (thesis 6.3.2 "ratio of a minimum distance").
 
     The radius is ``ratio`` x the minimum distance between the ``existing`` VQEs (0 when fewer
     than two exist); a candidate is accepted when it is at least that far from every existing
     VQE and every candidate accepted before it, until ``limit`` are accepted. ``dmin`` may be
     passed when the caller already knows ``min_pairwise_distance(existing)``.
+    fast: a compiled scan (vqe.adapt.fast.select_far; for D <= 7 unless False), else
+    :func:`min_distance_select_reference` -- the same indices.
     """
     candidates = np.asarray(candidates, np.float64)
     if candidates.shape[0] == 0 or limit <= 0:
@@ -162,6 +165,16 @@ def min_distance_select(candidates: np.ndarray, existing: np.ndarray, ratio: flo
     if dmin is None:
         dmin = min_pairwise_distance(existing)
     radius = 0.0 if not np.isfinite(dmin) else ratio * dmin
+    dim = candidates.shape[1]
+    if candidates.ndim == 2 and dim <= 7 and (fast is None or fast):
+        existing = np.ascontiguousarray(existing, np.float64).reshape(-1, dim)
+        return select_far(np.ascontiguousarray(candidates), existing, float(radius), int(limit))
+    return min_distance_select_reference(candidates, existing, radius, limit)
+
+
+def min_distance_select_reference(candidates: np.ndarray, existing: np.ndarray, radius: float,
+                                  limit: int) -> np.ndarray:
+    """numpy twin of the scan of :func:`min_distance_select`, given its radius."""
     kept: list[int] = []
     taken = [np.asarray(existing, np.float64).reshape(-1, candidates.shape[1])]
     for i, c in enumerate(candidates):

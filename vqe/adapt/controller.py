@@ -41,13 +41,21 @@ from .blocks import (
     min_pairwise_distance,
     stv_points,
 )
-from .fast import MAX_DIM, R_GROUP, StvPipe
-from .integrate import GreedyTracker, apply_merges, merge_pairs, over_integration, probe_points
+from .fast import MAX_DIM, R_GROUP, StvPipe, nearest_after_merge, nearest_sites
+from .integrate import (
+    GreedyTracker,
+    apply_merges,
+    delaunay_edges,
+    merge_pairs,
+    over_integration,
+    probe_points,
+)
 from .lbg import lbg
 from .siteset import SiteSet
 from .stv import StvExtractor, Stvs
 
 GROUPINGS = ("blocks", "lbg")
+MERGE_FOLLOW_MAX = 16  # merges a round may have for the probe's rows to be followed
 NEXT_FILTERS = ("reference", "none")
 
 
@@ -252,7 +260,8 @@ class AdditionController:
             if pts is not None:
                 self.votes.add(pts, act)
             cand, groups, _ = self.votes.candidates()
-            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin)
+            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin,
+                                         fast=self.fast)
             self.votes.clear(groups)  # every evaluated group starts again
             if chosen.size:
                 self.votes.clear()  # a new stage collects its STVs afresh (thesis 6.3.2)
@@ -260,7 +269,8 @@ class AdditionController:
             res = lbg(pts, room, self.rng, self.cfg.lbg_threshold, self.cfg.lbg_max_iter,
                       self.cfg.lbg_step, self.cfg.lbg_spread, fast=self.fast)
             cand = res.codebook
-            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin)
+            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin,
+                                         fast=self.fast)
         if chosen.size == 0:
             return None
         rows = np.arange(sites.shape[0])
@@ -272,9 +282,9 @@ class AdditionController:
         self.stage += 1
         self.n_added += k
         out = SiteSet(np.vstack([sites, new_sites]), np.vstack([q, self.fresh_q(k)]),
-                      np.r_[origin, np.full(k, ORIGIN_ADDED, np.int8)],
-                      np.r_[stage, np.full(k, self.stage, np.int16)],
-                      np.r_[keep, np.full(k, -1, np.int64)])
+                      np.concatenate([origin, np.full(k, ORIGIN_ADDED, np.int8)]),
+                      np.concatenate([stage, np.full(k, self.stage, np.int16)]),
+                      np.concatenate([keep, np.full(k, -1, np.int64)]))
         if int(np.sum(out.origin != ORIGIN_TEMPORARY)) >= self.cfg.target:
             self.done = True
         return out
@@ -293,6 +303,42 @@ class IntegrationController:
         self.probe = probe_points(addition.low, addition.high, probe_n, probe_seed)
         self.next_round = (turn0 // self.cfg.merge_every + 1) * self.cfg.merge_every
         self.rounds: list[tuple[int, int, float]] = []
+        self._probe_near = None  # (sites, nearest row of each probe point) after a round
+        self._last_edges = None  # (sites, their Delaunay edges) of the last round
+
+    def _edges(self, sites: np.ndarray) -> np.ndarray | None:
+        """The Delaunay edges of ``sites``, kept from the last round when the set is the same
+        (a round without merges); None (merge_pairs computes them) for a round that will
+        not merge."""
+        if (not self.add.fast or self.add.n_added < self.cfg.merge_min_added
+                or len(sites) <= self.cfg.merge_target):
+            return None
+        last = self._last_edges
+        if last is None or not np.array_equal(last[0], sites):
+            last = self._last_edges = (np.array(sites), delaunay_edges(sites))
+        return last[1]
+
+    def _over_integration(self, cur: SiteSet, new: SiteSet) -> float:
+        """``over_integration(cur, new, self.probe)``, the probe's nearest rows kept from the
+        last round (the set changes only by merges once addition has stopped) and followed
+        through the merges (``vqe.adapt.fast.nearest_after_merge``) when they are few."""
+        if self.probe.shape[1] > MAX_DIM or not self.add.fast:
+            return over_integration(cur, new, self.probe)
+        last = self._probe_near
+        if last is not None and np.array_equal(last[0], cur.sites):
+            near0 = last[1]
+        else:
+            near0 = nearest_sites(self.probe, cur.sites)
+        n_rest = int(np.sum(new.keep >= 0))
+        if len(new) - n_rest <= MERGE_FOLLOW_MAX:
+            near1 = nearest_after_merge(self.probe, near0, new.old_to_new(len(cur)), new.sites,
+                                        n_rest)
+        else:
+            near1 = nearest_sites(self.probe, new.sites)
+        self._probe_near = (new.sites, near1)
+        g0 = np.argmax(np.asarray(cur.q)[near0], axis=1)
+        g1 = np.argmax(new.q[near1], axis=1)
+        return float(np.mean(g0 != g1))
 
     def finished(self, n_sites: int) -> bool:
         """No later chunk can change the site set: addition has stopped for good and the
@@ -325,12 +371,13 @@ class IntegrationController:
         cur = SiteSet(sites, q, origin, stage, np.arange(len(sites)))
         pairs = merge_pairs(cur.sites, cur.q, cur.origin,
                             self.tracker.stable(turn, self.cfg.merge_stable_turns),
-                            self.add.n_added, self.cfg.merge_min_added, self.cfg.merge_target)
+                            self.add.n_added, self.cfg.merge_min_added, self.cfg.merge_target,
+                            edges=self._edges(cur.sites))
         if len(pairs) == 0:
             return None
         self.add.stage += 1
         new = apply_merges(cur, pairs, self.add.stage)
-        self.rounds.append((int(turn), len(pairs), over_integration(cur, new, self.probe)))
+        self.rounds.append((int(turn), len(pairs), self._over_integration(cur, new)))
         self.add.remap_rows(new.old_to_new(len(cur)))
         self.tracker.rebuild(new, turn)
         return new

@@ -104,16 +104,18 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
     nr = 0
     for i in range(t_all):
         a = act[i]
-        if not is_open or a != cur:
-            if car_open:  # the carried run ended with the previous turn (if in this chunk)
-                if i > 0:
-                    for d in range(dim):
-                        p_end[npath, d] = nobs[i - 1, d]
-                car_open = False
-            rs[nr] = i
-            nr += 1
-            cur = a
-            is_open = True
+        # a run starts here when none is open or the action changed; written without a
+        # branch (actions change at random): rs[nr] is scratch until nr moves past it
+        new_run = (a != cur) | (not is_open)
+        if car_open and new_run:  # the carried run ended with the previous turn
+            if i > 0:
+                for d in range(dim):
+                    p_end[npath, d] = nobs[i - 1, d]
+            car_open = False
+        rs[nr] = i
+        nr += np.int64(new_run)
+        cur = a
+        is_open = True
         if event[i] != EVENT_REWARD:
             continue
         # the open run entered the reward area: every run of its path is an STV, in order
@@ -122,24 +124,17 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                 p_end[npath, d] = nobs[i, d]
             car_open = False
         rs[nr] = i + 1
-        for k in range(ncar + nr):
+        # scope "final": the last run only
+        for k in range(max(ncar + nr - 1, 0) if scope_final == 1 else 0, ncar + nr):
             # the run's start, end, action and first row: a carried copy or the trace
-            if scope_final == 1 and k < ncar + nr - 1:
-                continue
-            # (copied, not aliased: assigning arrays to a variable costs reference counts)
-            if k < ncar:
-                for d in range(dim):
-                    sx[d] = p_start[k, d]
-                    ex[d] = p_end[k, d]
-                a, r = p_act[k], p_row[k]
-            else:
-                i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
-                for d in range(dim):
-                    sx[d] = obs[i_s, d]
-                    ex[d] = nobs[i_e, d]
-                a, r = act[i_s], row[i_s]
             if dim == 2:  # the models' case, written out (0.0 + a + b == a + b)
-                x0, x1 = sx[0], sx[1]
+                if k < ncar:
+                    x0, x1, e0, e1 = p_start[k, 0], p_start[k, 1], p_end[k, 0], p_end[k, 1]
+                    a, r = p_act[k], p_row[k]
+                else:
+                    i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
+                    x0, x1, e0, e1 = obs[i_s, 0], obs[i_s, 1], nobs[i_e, 0], nobs[i_e, 1]
+                    a, r = act[i_s], row[i_s]
                 if use_filter == 1 and n_sites > 0:
                     c = min(max(_floor_div(x0 - low[0], width[0], recip[0]), 0.0), top)
                     d0 = x0 - (low[0] + (c + 0.5) * width[0])
@@ -156,17 +151,29 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                     if not _sqrt_less(t2, v2):
                         continue  # a "VQE to VQE" STV
                 if point == 0:
-                    out_pts[nout, 0] = 0.5 * (x0 + ex[0])
-                    out_pts[nout, 1] = 0.5 * (x1 + ex[1])
+                    out_pts[nout, 0] = 0.5 * (x0 + e0)
+                    out_pts[nout, 1] = 0.5 * (x1 + e1)
                 elif point == 1:
                     out_pts[nout, 0] = x0
                     out_pts[nout, 1] = x1
                 else:
-                    out_pts[nout, 0] = ex[0]
-                    out_pts[nout, 1] = ex[1]
+                    out_pts[nout, 0] = e0
+                    out_pts[nout, 1] = e1
                 out_act[nout] = a
                 nout += 1
                 continue
+            # (copied, not aliased: assigning arrays to a variable costs reference counts)
+            if k < ncar:
+                for d in range(dim):
+                    sx[d] = p_start[k, d]
+                    ex[d] = p_end[k, d]
+                a, r = p_act[k], p_row[k]
+            else:
+                i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
+                for d in range(dim):
+                    sx[d] = obs[i_s, d]
+                    ex[d] = nobs[i_e, d]
+                a, r = act[i_s], row[i_s]
             if use_filter == 1 and n_sites > 0:
                 t2 = 0.0
                 for d in range(dim):
@@ -231,13 +238,21 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
     batch, need, blocks, n_actions = mode[M_BATCH], mode[M_NEED], mode[M_BLOCKS], mode[M_ACTIONS]
     voted, serial, n_cross = state[S_VOTED], state[S_SERIAL], state[S_CROSSED]
     stop = 0
+    ext0 = bhigh[0] - blow[0]
+    ext1 = bhigh[1] - blow[1] if dim > 1 else 1.0
     while voted < nout:
-        flat = 0
-        for d in range(dim):
-            c = int(_floor_block(out_pts[voted, d] - blow[d], bhigh[d] - blow[d], blocks,
-                                 recip[dim + d]))
-            c = min(max(c, 0), blocks - 1)
-            flat = flat * blocks + c
+        if dim == 2:  # the models' case, written out
+            c = int(_floor_block(out_pts[voted, 0] - blow[0], ext0, blocks, recip[2]))
+            flat = min(max(c, 0), blocks - 1)
+            c = int(_floor_block(out_pts[voted, 1] - blow[1], ext1, blocks, recip[3]))
+            flat = flat * blocks + min(max(c, 0), blocks - 1)
+        else:
+            flat = 0
+            for d in range(dim):
+                c = int(_floor_block(out_pts[voted, d] - blow[d], bhigh[d] - blow[d], blocks,
+                                     recip[dim + d]))
+                c = min(max(c, 0), blocks - 1)
+                flat = flat * blocks + c
         g = flat * n_actions + out_act[voted]
         out_grp[voted] = g
         count[g] += 1
@@ -483,18 +498,34 @@ def assign(points, codebook, labels, u, l):
 
 @njit(cache=True)
 def _labels(points, codebook, labels, u, l):
-    """The assignment step of :func:`assign`."""
+    """The assignment step of :func:`assign`.
+
+    Besides l, Hamerly's second test: with h_j half the distance from QV j to its nearest
+    other QV, an input whose u is below h of its QV (by the same margin) is nearer to it than
+    to any other (triangle inequality), so it keeps it; l is then left as it is (a bound)."""
     n, dim = points.shape
     k = codebook.shape[0]
+    half = np.empty(k)
+    for j in range(k):
+        best = np.inf
+        for m in range(k):
+            if m != j:
+                s = 0.0
+                for d in range(dim):
+                    diff = codebook[j, d] - codebook[m, d]
+                    s += diff * diff
+                best = min(best, s)
+        half[j] = 0.5 * math.sqrt(best)
     for i in range(n):
-        if u[i] * _HI < l[i] * _LO:
+        g = max(l[i], half[labels[i]]) * _LO
+        if u[i] * _HI < g:
             continue
         s = 0.0
         for d in range(dim):
             diff = points[i, d] - codebook[labels[i], d]
             s += diff * diff
         u[i] = math.sqrt(s)
-        if u[i] * _HI < l[i] * _LO:
+        if u[i] * _HI < g:
             continue
         best = np.inf
         second = np.inf
@@ -601,6 +632,54 @@ def split_bounds(points, codebook, worst, shift, labels, u, l):
         l[i] = min(l[i], math.sqrt(s))
 
 
+@njit(cache=True)
+def grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, labels, u, l,
+         normals, norms, used):
+    """The growth loop of ``lbg.lbg`` (its Python loop, the twin): while fewer than k_max QVs
+    exist and the worst group (largest squared error, first on ties) has two inputs or more
+    and an RMS radius above ``spread``, split its QV along the next random direction and
+    refine. ``normals`` (m, D): the directions' draws, ``rng.standard_normal(D)`` each, in
+    order; ``norms``: ``np.linalg.norm`` of each row (taken by the caller, so they are numpy's);
+    ``used``: rows already taken. Returns (codebook, movement of the last refine or -1.0 if
+    none ran, iterations, every refine converged, rows used, more): ``more`` is True when a
+    split needs a row past the last, at the loop's top (nothing of that pass done): call again
+    with more rows to go on."""
+    n, dim = points.shape
+    cb = codebook
+    movement = -1.0
+    iters = 0
+    converged = True
+    while cb.shape[0] < k_max:
+        if used == normals.shape[0]:
+            return cb, movement, iters, converged, used, True
+        err, counts = assign(points, cb, labels, u, l)
+        k = cb.shape[0]
+        worst = 0
+        for j in range(1, k):
+            if err[j] > err[worst]:
+                worst = j
+        radius = math.sqrt(err[worst] / max(counts[worst], 1))
+        if counts[worst] < 2 or radius <= spread:
+            break
+        scale_d = 0.5 * radius
+        den = max(norms[used], 1e-300)
+        new = np.empty((k + 1, dim))
+        new[:k] = cb
+        s = 0.0
+        for d in range(dim):
+            delta = scale_d * normals[used, d] / den
+            new[k, d] = cb[worst, d] + delta
+            new[worst, d] = cb[worst, d] - delta
+            diff = new[worst, d] - cb[worst, d]
+            s += diff * diff
+        used += 1
+        split_bounds(points, new, worst, math.sqrt(s) * (1.0 + 1e-9), labels, u, l)
+        cb, movement, it = refine(points, new, scale, threshold, max_iter, step, labels, u, l)
+        iters += it
+        converged = converged and movement < threshold
+    return cb, movement, iters, converged, used, False
+
+
 # ---------------------------------------------------------------- nearest site (brute force)
 @njit(cache=True)
 def nearest_sites(points, sites):
@@ -641,6 +720,40 @@ def nearest_sites(points, sites):
 
 
 @njit(cache=True)
+def nearest_after_merge(points, near, old_to_new, sites, n_rest):
+    """:func:`nearest_sites` of ``points`` in a site set made by merges (``apply_merges``): the
+    rows kept from the previous set, in their order, then the merged ones from ``n_rest`` on.
+    near: each point's nearest row in the previous set; old_to_new: its row now (-1: merged
+    away). A point whose nearest row was kept has it as its nearest kept row (ties: still the
+    lowest), so only the merged rows can be nearer (strictly: they come after); any other
+    point is searched in full. Ties -> lowest index, as nearest_sites."""
+    n, dim = points.shape
+    m = sites.shape[0]
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        j = old_to_new[near[i]]
+        lo = n_rest
+        if j < 0:
+            lo = 0
+            best = np.inf
+        else:
+            best = 0.0
+            for d in range(dim):
+                diff = points[i, d] - sites[j, d]
+                best += diff * diff
+        for r in range(lo, m):
+            s = 0.0
+            for d in range(dim):
+                diff = points[i, d] - sites[r, d]
+                s += diff * diff
+            if s < best:
+                best = s
+                j = r
+        out[i] = j
+    return out
+
+
+@njit(cache=True)
 def min_pair_sq(sites):
     """Smallest squared distance between two distinct rows (inf for fewer than two); the
     squared distances as the twin's broadcast sum."""
@@ -657,6 +770,36 @@ def min_pair_sq(sites):
             if s < best:
                 best = s
     return best
+
+
+@njit(cache=True)
+def select_far(candidates, existing, radius, limit):
+    """blocks.min_distance_select_reference compiled: indices of the candidates, in order, at
+    least ``radius`` from every existing row and every candidate taken before, at most
+    ``limit`` of them (distances as the twin's row sums: in order over <= 7 dimensions)."""
+    m, dim = candidates.shape
+    e = existing.shape[0]
+    out = np.empty(m, np.int64)
+    k = 0
+    for i in range(m):
+        if k >= limit:
+            break
+        near = False
+        for r in range(e + k):
+            s = 0.0
+            for d in range(dim):
+                if r < e:
+                    diff = existing[r, d] - candidates[i, d]
+                else:
+                    diff = candidates[out[r - e], d] - candidates[i, d]
+                s += diff * diff
+            if math.sqrt(s) < radius:
+                near = True
+                break
+        if not near:
+            out[k] = i
+            k += 1
+    return out[:k].copy()
 
 
 # ---------------------------------------------------------------- the chunk loop

@@ -47,7 +47,10 @@ def delaunay_edges(sites: np.ndarray) -> np.ndarray:
         return np.unique(pairs, axis=0).astype(np.int64)
     k = simplices.shape[1]
     pairs = np.concatenate([simplices[:, [a, b]] for a in range(k) for b in range(a + 1, k)])
-    return np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
+    pairs = np.sort(pairs, axis=1).astype(np.int64)
+    # unique rows in lexicographic order, as np.unique(pairs, axis=0), by the key i * s + j
+    key = np.unique(pairs[:, 0] * s + pairs[:, 1])
+    return np.stack([key // s, key % s], axis=1)
 
 
 class GreedyTracker:
@@ -82,12 +85,13 @@ class GreedyTracker:
 
 
 def merge_pairs(sites, q, origin, stable, n_added: int, min_added: int, target: int,
-                used: np.ndarray | None = None) -> np.ndarray:
+                used: np.ndarray | None = None, edges: np.ndarray | None = None) -> np.ndarray:
     """(M, 2) pairs of rows to merge in one round, all six conditions applied, in merge order.
 
     stable: (S,) bool condition 4; n_added: VQEs added so far in the trial (condition 6);
-    used: (S,) bool rows already merged in this round (condition 5; default none).
-    At most ``len(sites) - target`` pairs.
+    used: (S,) bool rows already merged in this round (condition 5; default none);
+    edges: ``delaunay_edges(sites)`` when the caller has it. At most ``len(sites) - target``
+    pairs.
     """
     sites = np.asarray(sites, np.float64)
     s = sites.shape[0]
@@ -97,7 +101,7 @@ def merge_pairs(sites, q, origin, stable, n_added: int, min_added: int, target: 
     greedy = np.argmax(q, axis=1)
     ok = (np.asarray(origin) == ORIGIN_ADDED) & np.asarray(stable, bool)
     used = np.zeros(s, bool) if used is None else np.asarray(used, bool).copy()
-    e = delaunay_edges(sites)
+    e = delaunay_edges(sites) if edges is None else edges
     i, j = e[:, 0], e[:, 1]
     e = e[ok[i] & ok[j] & (greedy[i] == greedy[j])]
     length = np.sqrt(((sites[e[:, 0]] - sites[e[:, 1]]) ** 2).sum(1))
@@ -126,9 +130,10 @@ def apply_merges(current: SiteSet, pairs: np.ndarray, stage: int) -> SiteSet:
     return SiteSet(
         sites=np.vstack([current.sites[rest], 0.5 * (current.sites[a] + current.sites[b])]),
         q=np.vstack([current.q[rest], 0.5 * (current.q[a] + current.q[b])]),
-        origin=np.r_[current.origin[rest], np.full(len(pairs), ORIGIN_MERGED, np.int8)],
-        stage=np.r_[current.stage[rest], np.full(len(pairs), stage, np.int16)],
-        keep=np.r_[rest, np.full(len(pairs), -1, np.int64)],
+        origin=np.concatenate([current.origin[rest],
+                               np.full(len(pairs), ORIGIN_MERGED, np.int8)]),
+        stage=np.concatenate([current.stage[rest], np.full(len(pairs), stage, np.int16)]),
+        keep=np.concatenate([rest, np.full(len(pairs), -1, np.int64)]),
     )
 
 

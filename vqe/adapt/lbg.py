@@ -20,6 +20,7 @@ import numpy as np
 
 from .fast import MAX_DIM, split_bounds
 from .fast import assign as fast_assign
+from .fast import grow as fast_grow
 from .fast import refine as fast_refine
 
 
@@ -98,6 +99,68 @@ def _refine_reference(points, codebook, scale, threshold, max_iter, step):
     return codebook, movement, it, movement < threshold
 
 
+GROW_MAX_DIM = 7  # numpy sums a row of <= 7 terms in order, as the compiled loop does
+
+
+def _grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng, bounds):
+    """lbg's growth loop compiled (``vqe.adapt.fast.grow``), its random directions drawn ahead
+    in blocks: the generator's state is then set back and advanced by the rows used, so the
+    stream is the Python loop's (``standard_normal((m, D))`` draws what m calls of
+    ``standard_normal(D)`` do). Returns what :func:`_grow_reference` does."""
+    dim = points.shape[1]
+    state = rng.bit_generator.state
+    normals = np.zeros((0, dim))
+    norms = np.zeros(0)
+    used, iters, converged, movement = 0, 0, True, None
+    block = 8
+    while True:
+        more = rng.standard_normal((block, dim))
+        normals = np.concatenate([normals, more])
+        norms = np.concatenate([norms, [np.linalg.norm(r) for r in more]])
+        codebook, moved, it, ok, used, again = fast_grow(
+            points, codebook, scale, threshold, max_iter, step, spread, k_max, bounds.labels,
+            bounds.u, bounds.l, normals, norms, used)
+        iters += it
+        converged &= ok
+        if moved >= 0.0:
+            movement = moved
+        if not again:
+            break
+        block *= 2
+    rng.bit_generator.state = state
+    if used:
+        rng.standard_normal((used, dim))
+    return codebook, movement, iters, converged
+
+
+def _grow_reference(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng,
+                    bounds):
+    """lbg's growth loop (the reference of :func:`_grow`): while fewer than k_max QVs exist and
+    the group of largest error is spread wider than ``spread``, split its QV in two, displaced
+    in a random direction, and refine. Returns (codebook, movement of the last refine or None,
+    iterations, converged)."""
+    movement, iters, converged = None, 0, True
+    while codebook.shape[0] < k_max:
+        labels, err, counts = _assign(points, codebook, bounds)
+        worst = int(np.argmax(err))
+        radius = np.sqrt(err[worst] / max(counts[worst], 1))
+        if counts[worst] < 2 or radius <= spread:
+            break
+        u = rng.standard_normal(points.shape[1])
+        delta = 0.5 * radius * u / max(np.linalg.norm(u), 1e-300)
+        old = codebook[worst].copy()
+        codebook = np.vstack([codebook, codebook[worst] + delta])
+        codebook[worst] -= delta
+        if bounds is not None:
+            moved = float(np.sqrt(((codebook[worst] - old) ** 2).sum())) * (1.0 + 1e-9)
+            split_bounds(points, codebook, worst, moved, bounds.labels, bounds.u, bounds.l)
+        codebook, movement, it, ok = _refine(points, codebook, scale, threshold, max_iter,
+                                             step, bounds)
+        iters += it
+        converged &= ok
+    return codebook, movement, iters, converged
+
+
 def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: float = 0.1,
         max_iter: int = 100, step: float = 1.0, spread: float = 0.0,
         k_init: int = 1, fast: bool | None = None) -> LbgResult:
@@ -126,23 +189,11 @@ def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: flo
     codebook, movement, iters, ok = _refine(points, codebook, scale, threshold, max_iter, step,
                                             bounds)
     converged = ok
-    while codebook.shape[0] < k_max:
-        labels, err, counts = _assign(points, codebook, bounds)
-        worst = int(np.argmax(err))
-        radius = np.sqrt(err[worst] / max(counts[worst], 1))
-        if counts[worst] < 2 or radius <= spread:
-            break
-        u = rng.standard_normal(points.shape[1])
-        delta = 0.5 * radius * u / max(np.linalg.norm(u), 1e-300)
-        old = codebook[worst].copy()
-        codebook = np.vstack([codebook, codebook[worst] + delta])
-        codebook[worst] -= delta
-        if bounds is not None:
-            moved = float(np.sqrt(((codebook[worst] - old) ** 2).sum())) * (1.0 + 1e-9)
-            split_bounds(points, codebook, worst, moved, bounds.labels, bounds.u, bounds.l)
-        codebook, movement, it, ok = _refine(points, codebook, scale, threshold, max_iter, step,
-                                             bounds)
-        iters += it
-        converged &= ok
+    grow = _grow if bounds is not None and points.shape[1] <= GROW_MAX_DIM else _grow_reference
+    codebook, moved, more, conv = grow(points, codebook, scale, threshold, max_iter, step, spread,
+                                       k_max, rng, bounds)
+    movement = movement if moved is None else moved
+    iters += more
+    converged &= conv
     labels, err, _ = _assign(points, codebook, bounds)
     return LbgResult(codebook, labels, err, movement, iters, bool(converged))

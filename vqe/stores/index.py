@@ -17,9 +17,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 MAX_BUCKETS = 1 << 22
 GRID_MAX_DIM = 4
+# candidate_lists builds by a compiled scan of every (bucket, site) pair up to this many pairs
+# (small sets: the adaptive stores rebuild their grid at every stage), else with a k-d tree
+SCAN_MAX_PAIRS = 1 << 22
+_TIE = 1e-12  # relative gap below which two sites count as tied for a bucket centre
 
 
 @dataclass
@@ -57,6 +62,148 @@ def grid_spec(lo, hi, cell: float, max_buckets: int = MAX_BUCKETS) -> GridSpec:
 
 
 def candidate_lists(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
+    """CSR candidate lists (cstart, cand) of every bucket of the grid g (see
+    :func:`candidate_lists_reference`, the k-d tree build, for what a bucket keeps).
+
+    Small sets (at most SCAN_MAX_PAIRS bucket-site pairs, up to GRID_MAX_DIM dimensions) are
+    built by a compiled scan (:func:`_scan_nearest`, :func:`_scan_lists`) that gives the
+    reference's arrays exactly: the site nearest a bucket's centre is the tree's whenever it is
+    nearer than every other by a relative margin (1e-12, far above rounding); the few buckets
+    without such a margin (ties) ask the tree, as the reference does. Every other quantity is
+    the reference's, operation for operation (sums over at most 4 dimensions in increasing
+    order, as numpy's reductions over < 8 terms); the reference's ball query only narrows the
+    exact test, so the lists are the sites passing the test, in increasing order.
+    """
+    sites = np.ascontiguousarray(sites, dtype=np.float64)
+    count, dim = sites.shape
+    if count == 0 or dim > GRID_MAX_DIM or g.n_buckets * count > SCAN_MAX_PAIRS:
+        return candidate_lists_reference(sites, g, chunk)
+    nearest = _scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride, _TIE)
+    tied = np.flatnonzero(nearest < 0)
+    if tied.size:
+        from scipy.spatial import cKDTree
+
+        blo = g.glo + ((tied[:, None] // g.gstride) % g.gdims) * g.gh
+        _, nearest[tied] = cKDTree(sites).query(blo + 0.5 * g.gh)
+    return _scan_lists(sites, g.glo, g.gh, g.gdims, g.gstride, nearest)
+
+
+@njit(cache=True)
+def _bucket_box(b, glo, gh, gdims, gstride, blo, bhi):
+    """The reference's bucket box: blo = glo + coord * gh, bhi = blo + gh."""
+    for d in range(glo.shape[0]):
+        blo[d] = glo[d] + float((b // gstride[d]) % gdims[d]) * gh[d]
+        bhi[d] = blo[d] + gh[d]
+
+
+@njit(cache=True)
+def _scan_nearest(sites, glo, gh, gdims, gstride, tie):
+    """Per bucket, the site nearest its centre (lowest index), or -1 when another site is
+    within a relative ``tie`` of it (the caller asks the k-d tree, as the reference does).
+
+    Sites are swept in order of their first coordinate outward from the centre's, until that
+    coordinate's squared gap alone (a lower bound of the distance sum) exceeds the second
+    smallest distance so far: no site beyond can change the nearest two."""
+    n, dim = sites.shape
+    nb = 1
+    for d in range(dim):
+        nb *= gdims[d]
+    out = np.empty(nb, np.int64)
+    order = np.argsort(sites[:, 0], kind="mergesort")
+    xs = sites[order, 0]
+    blo, bhi, c = np.empty(dim), np.empty(dim), np.empty(dim)
+    for b in range(nb):
+        _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
+        for d in range(dim):
+            c[d] = blo[d] + 0.5 * gh[d]
+        best = np.inf
+        second = np.inf
+        bi = -1
+        start = np.searchsorted(xs, c[0])
+        for side in range(2):
+            r = start if side == 0 else start - 1
+            while 0 <= r < n:
+                j = order[r]
+                diff = c[0] - sites[j, 0]
+                s = diff * diff
+                if s > second:
+                    break
+                for d in range(1, dim):
+                    diff = c[d] - sites[j, d]
+                    s += diff * diff
+                if s < best:
+                    second = best
+                    best = s
+                    bi = j
+                elif s < second:
+                    second = s
+                r = r + 1 if side == 0 else r - 1
+        out[b] = bi if second > best * (1.0 + tie) else -1
+    return out
+
+
+@njit(cache=True)
+def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
+    """The reference's lists given each bucket's nearest site: every site s with
+    sum(max(blo - s, s - bhi, 0) ** 2) <= bound, bound = sum(max(|s_c - blo|, |s_c - bhi|) ** 2)
+    * (1 + 1e-9) + 1e-300, in increasing order. Sites are swept in order of their first
+    coordinate outward from the bucket's range, until that coordinate's squared gap alone (a
+    lower bound of the sum) exceeds the bound."""
+    n, dim = sites.shape
+    nb = nearest.shape[0]
+    order = np.argsort(sites[:, 0], kind="mergesort")
+    xs = sites[order, 0]
+    blo, bhi = np.empty(dim), np.empty(dim)
+    cstart = np.zeros(nb + 1, np.int64)
+    bound = np.empty(nb)
+    for b in range(nb):
+        _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
+        j = nearest[b]
+        u = 0.0
+        for d in range(dim):
+            t = max(abs(sites[j, d] - blo[d]), abs(sites[j, d] - bhi[d]))
+            u += t * t
+        bound[b] = u * (1.0 + 1e-9) + 1e-300
+    cand = np.empty(0, np.int64)
+    for sweep in range(2):  # count, then fill
+        m = 0
+        for b in range(nb):
+            _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
+            start = np.searchsorted(xs, blo[0])
+            m0 = m
+            ub, blo0, bhi0 = bound[b], blo[0], bhi[0]
+            blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
+            for side in range(2):
+                r = start if side == 0 else start - 1
+                while 0 <= r < n:
+                    i = order[r]
+                    t = max(max(blo0 - sites[i, 0], sites[i, 0] - bhi0), 0.0)
+                    s = t * t
+                    if s > ub:
+                        break
+                    if dim == 2:  # the models' case, written out
+                        t = max(max(blo1 - sites[i, 1], sites[i, 1] - bhi1), 0.0)
+                        s += t * t
+                    else:
+                        for d in range(1, dim):
+                            t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
+                            s += t * t
+                    if s <= ub:
+                        if sweep == 1:  # insertion: the bucket's list in increasing order
+                            k = m
+                            while k > m0 and cand[k - 1] > i:
+                                cand[k] = cand[k - 1]
+                                k -= 1
+                            cand[k] = i
+                        m += 1
+                    r = r + 1 if side == 0 else r - 1
+            cstart[b + 1] = m
+        if sweep == 0:
+            cand = np.empty(m, np.int64)
+    return cstart, cand
+
+
+def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
     """CSR candidate lists (cstart, cand) of every bucket of the grid g.
 
     A bucket B keeps, in increasing index order, every site s with mindist(B, s) <= U, where
