@@ -73,9 +73,12 @@ def test_pipe_equals_extractor_and_accept(scope_final, use_filter, point, dim):
     np.testing.assert_array_equal(pts, np.concatenate(want_pts))
 
 
-def test_pipe_votes_equal_block_votes_batch_by_batch():
+@pytest.mark.parametrize("p_reward", [0.05, 0.0005])
+def test_pipe_votes_equal_block_votes_batch_by_batch(p_reward):
+    # p_reward 0.0005: long paths end in thousands of STVs at once, so one feed votes
+    # several batches of a long queue (shifted once, at the end)
     rng = np.random.default_rng(3)
-    tr = _trace(rng, 30000, p_keep=0.3, p_reward=0.05)
+    tr = _trace(rng, 30000, p_keep=0.3, p_reward=p_reward)
     tr[0][:] = np.round(tr[0] / 40) * 40  # STVs crowd a few blocks: groups cross
     batch = 300
     votes = BlockVotes(LOW, HIGH, 30, 4, batch / 4)
@@ -124,6 +127,8 @@ def test_block_votes_add_twins():
         b.add(pts, act)
         for f in ("count", "sums", "crossed"):
             assert np.array_equal(getattr(a, f), getattr(b, f))
+        for x, y in zip(a.candidates(), b.candidates(), strict=True):  # compiled vs numpy
+            assert x.dtype == y.dtype and np.array_equal(x, y)
         grp = a.candidates()[1][::2]
         a.clear(grp)
         b.clear(grp)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .fast import MAX_DIM, min_pair_sq, select_far, votes_add
+from .fast import MAX_DIM, block_candidates, min_pair_sq, select_far, votes_add
 from .stv import Stvs
 
 POINTS = ("mid", "start", "end")
@@ -119,7 +119,16 @@ class BlockVotes:
         """Groups over the threshold, first crossing first.
 
         Returns (centroids (C, D), groups (C,) int64 flat group ids, action (C,) int64).
+        fast: one compiled pass (vqe.adapt.fast.block_candidates), else
+        :meth:`candidates_reference` (the same arrays).
         """
+        if self.fast:
+            return block_candidates(self.count, self.sums, self.crossed, float(self.threshold),
+                                    self.n_actions)
+        return self.candidates_reference()
+
+    def candidates_reference(self):
+        """numpy twin of :meth:`candidates`."""
         over = np.flatnonzero(self.count > self.threshold)
         over = over[np.argsort(self.crossed[over], kind="stable")]
         cent = self.sums[over] / self.count[over, None]

@@ -240,21 +240,26 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
     stop = 0
     ext0 = bhigh[0] - blow[0]
     ext1 = bhigh[1] - blow[1] if dim > 1 else 1.0
-    while voted < nout:
+    # the current batch is out_pts[base:base + batch]; complete batches leave the queue by a
+    # single shift at the end (not one shift of the whole queue per batch: a long path ends
+    # in thousands of STVs at once)
+    base = 0
+    while base + voted < nout:
+        v = base + voted
         if dim == 2:  # the models' case, written out
-            c = int(_floor_block(out_pts[voted, 0] - blow[0], ext0, blocks, recip[2]))
+            c = int(_floor_block(out_pts[v, 0] - blow[0], ext0, blocks, recip[2]))
             flat = min(max(c, 0), blocks - 1)
-            c = int(_floor_block(out_pts[voted, 1] - blow[1], ext1, blocks, recip[3]))
+            c = int(_floor_block(out_pts[v, 1] - blow[1], ext1, blocks, recip[3]))
             flat = flat * blocks + min(max(c, 0), blocks - 1)
         else:
             flat = 0
             for d in range(dim):
-                c = int(_floor_block(out_pts[voted, d] - blow[d], bhigh[d] - blow[d], blocks,
+                c = int(_floor_block(out_pts[v, d] - blow[d], bhigh[d] - blow[d], blocks,
                                      recip[dim + d]))
                 c = min(max(c, 0), blocks - 1)
                 flat = flat * blocks + c
-        g = flat * n_actions + out_act[voted]
-        out_grp[voted] = g
+        g = flat * n_actions + out_act[v]
+        out_grp[v] = g
         count[g] += 1
         if count[g] == need:
             crossed[g] = serial
@@ -264,25 +269,29 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
         if voted < batch:
             continue
         # the batch is complete: its sums join the groups', its points leave the queue
-        for m in range(batch):
+        for m in range(base, base + batch):
             g = out_grp[m]
             for d in range(dim):
                 tmp[g, d] += out_pts[m, d]
-        for m in range(batch):  # a group's later turns add 0.0 (sums are never -0.0)
-            g = out_grp[m]
+        for m in range(base, base + batch):  # a group's later turns add 0.0 (sums are
+            g = out_grp[m]  # never -0.0)
             for d in range(dim):
                 sums[g, d] += tmp[g, d]
                 tmp[g, d] = 0.0
-        for m in range(nout - batch):
-            for d in range(dim):
-                out_pts[m, d] = out_pts[m + batch, d]
-            out_act[m] = out_act[m + batch]
-        nout -= batch
+        base += batch
         voted = 0
         if n_cross > 0:
             n_cross = 0
             stop = 1
             break
+    if base > 0:
+        for m in range(nout - base):
+            for d in range(dim):
+                out_pts[m, d] = out_pts[m + base, d]
+            out_act[m] = out_act[m + base]
+        for m in range(voted):
+            out_grp[m] = out_grp[m + base]
+        nout -= base
     state[S_QUEUED], state[S_VOTED], state[S_SERIAL], state[S_CROSSED] = (nout, voted, serial,
                                                                           n_cross)
     return stop
@@ -464,6 +473,33 @@ def votes_add(points, actions, low, high, blocks, n_actions, need, serial, count
             for d in range(dim):
                 sums[g, d] += tmp[g, d]
                 tmp[g, d] = 0.0
+
+
+@njit(cache=True)
+def block_candidates(count, sums, crossed, threshold, n_actions):
+    """BlockVotes.candidates_reference compiled: the groups whose count is over ``threshold``,
+    in the order of the vote at which they crossed it (a stable sort, as the twin's), their
+    centroids (sum / count) and actions."""
+    n, dim = sums.shape
+    m = 0
+    for g in range(n):
+        if count[g] > threshold:
+            m += 1
+    over = np.empty(m, np.int64)
+    key = np.empty(m, np.int64)
+    k = 0
+    for g in range(n):
+        if count[g] > threshold:
+            over[k] = g
+            key[k] = crossed[g]
+            k += 1
+    over = over[np.argsort(key, kind="mergesort")]
+    cent = np.empty((m, dim))
+    for i in range(m):
+        g = over[i]
+        for d in range(dim):
+            cent[i, d] = sums[g, d] / float(count[g])
+    return cent, over, over % n_actions
 
 
 # ---------------------------------------------------------------- LBG
