@@ -58,6 +58,7 @@ def check_round_trip(uri: str, results_dir: Path, points) -> None:
                                                                                name))
             assert [s for s, _ in hist] == list(range(p.cfg.budget.episodes))
             np.testing.assert_allclose([v for _, v in hist], want, rtol=1e-12)
+            assert run.data.metrics[name] == pytest.approx(want[-1], rel=1e-12)  # latest
         names = sorted(a.path for a in client.list_artifacts(run.info.run_id))
         assert names == sorted([f"{p.run_key}.parquet", "learning_curve.png"])
         png = Path(client.download_artifacts(run.info.run_id, "learning_curve.png",

@@ -88,6 +88,15 @@ def schema(extra: dict[str, np.dtype] | None = None, metadata: dict | None = Non
     return pa.schema(fields, metadata=metadata)
 
 
+@functools.lru_cache(maxsize=16)  # the points in flight at once; a few MB at most
+def _param_arrays(params: tuple[tuple[str, Any], ...], n: int) -> dict[str, pa.Array]:
+    """The constant parameter columns of ``n`` rows (the same for every trial of a point, so
+    built once per point: ~75 small arrays were most of the cost of a trial's rows)."""
+    types = {f.name: f.type for f in _param_fields()}
+    return {param_column(k): pa.array([v] * n, types[param_column(k)])
+            for k, v in params if k != "experiment"}
+
+
 def trial_table(
     *,
     experiment: str,
@@ -122,10 +131,7 @@ def trial_table(
             if len(values) != n:
                 raise ValueError(f"episode column {name} has {len(values)} rows, expected {n}")
             cols[name] = pa.array(values.astype(typ.to_pandas_dtype(), copy=False), typ)
-    for dotted in params:
-        if dotted != "experiment":
-            name = param_column(dotted)
-            cols[name] = pa.array([params[dotted]] * n, sch.field(name).type)
+    cols.update(_param_arrays(tuple(params.items()), n))
     for name, values in extra.items():
         typ = sch.field(f"extra.{name}").type
         cols[f"extra.{name}"] = (

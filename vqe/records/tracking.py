@@ -13,7 +13,9 @@ A child is kept only when FINISHED or FAILED with every requested trial attempte
 a killed driver (still RUNNING, tag ``vqe.driver`` = host:pid of a dead process) are deleted and
 logged again, so the active runs after a resume are those of an uninterrupted sweep. Writes to
 a local SQLite store hold a file lock, so that two drivers on one store never race (nor run its
-schema migration twice). The default store is
+schema migration twice). With such a store a batch of children is inserted in one
+transaction (:mod:`vqe.records.mlflow_sql`): they appear finished and complete, or not at all;
+a tracking server gets the client calls, run by run. The default store is
 ``sqlite:///<abs results_dir>/mlflow.db`` with artifacts under ``<results_dir>/mlartifacts``.
 """
 
@@ -24,9 +26,7 @@ import hashlib
 import logging
 import os
 import queue
-import shutil
 import socket
-import tempfile
 import threading
 import time
 from collections.abc import Sequence
@@ -39,6 +39,13 @@ from vqe.records import provenance
 from vqe.records.atomic import pid_alive
 from vqe.records.curves import learning_curve_png
 from vqe.records.locks import locked
+from vqe.records.mlflow_sql import (
+    ChildRun,
+    artifact_uri,
+    insert_runs,
+    is_sql_store,
+    write_artifacts,
+)
 from vqe.records.parquet import CorruptRecord, read_point
 from vqe.records.paths import RecordPaths
 from vqe.records.schema import STATUS_FAILED, STATUS_OK, STATUS_REFUSED
@@ -171,7 +178,6 @@ class Tracker:
                       for exp, ps in by_exp.items()}
         self._queue: queue.Queue = queue.Queue()
         self._summary = None
-        self._tmp = tempfile.TemporaryDirectory(prefix="vqe-mlflow-")
         self._thread = threading.Thread(target=self._run, name="vqe-mlflow", daemon=True)
         self._thread.start()
 
@@ -185,7 +191,6 @@ class Tracker:
         self._summary = summary
         self._queue.put(None)
         self._thread.join()
-        self._tmp.cleanup()
         summary.tracking_errors = list(self.errors)
 
     # ---- MLflow thread -----------------------------------------------------------------
@@ -236,9 +241,14 @@ class Tracker:
                 self._artifacts.mkdir(parents=True, exist_ok=True)
                 sqlite_fast_commits(Path(self.uri[len("sqlite:///"):]))
             self.client = MlflowClient(tracking_uri=self.uri)
+            # children in one transaction per batch: local SQL stores, under our lock
+            self._bulk = self._lock is not None and is_sql_store(self.client)
             self._exp_ids, self._parents, self._known, self._since = {}, {}, {}, {}
+            self._locations = {}
             for exp in self._by_exp:
                 self._exp_ids[exp] = self._experiment(exp)
+                self._locations[exp] = self.client.get_experiment(
+                    self._exp_ids[exp]).artifact_location
                 self._parents[exp] = self._parent(exp)
 
     def _experiment(self, name: str) -> str:
@@ -280,15 +290,16 @@ class Tracker:
     def _children(self, exp: str) -> dict[str, tuple[str, str]]:
         """``{run_key: (run_id, status)}`` of the parent's children logged so far.
 
-        The first call reads them all; later calls read only runs started since the last call
-        (minus a minute of slack for clocks), which is what other drivers may have added, so a
-        sweep of thousands of points does not reread its whole parent every batch. Leftovers of
+        The first call reads them all; later calls read only runs other drivers started since
+        the last call (minus a minute of slack for clocks), so a sweep of thousands of points
+        does not reread its whole parent, nor what it logged itself, every batch. Leftovers of
         a killed driver are deleted (see _abandoned)."""
         known = self._known.setdefault(exp, {})
         since = self._since.get(exp)
         query = f"tags.mlflow.parentRunId = '{self._parents[exp]}'"
         if since is not None:
-            query += f" and attributes.start_time >= {since - 60_000}"
+            query += (f" and attributes.start_time >= {since - 60_000}"
+                      f" and tags.`vqe.driver` != '{DRIVER}'")
         self._since[exp] = int(time.time() * 1000)
         token = None
         while True:
@@ -313,6 +324,7 @@ class Tracker:
     def _log_batch(self, batch: list) -> None:
         with self._guard():
             known = {exp: self._children(exp) for exp in {p.experiment for p, _ in batch}}
+            children = []
             for point, table in batch:
                 if point.run_key in known[point.experiment]:
                     continue
@@ -323,12 +335,20 @@ class Tracker:
                     except (FileNotFoundError, CorruptRecord) as err:
                         self.errors.append(f"mlflow: no records for {point.run_key}: {err}")
                         continue
-                known[point.experiment][point.run_key] = (self._log_point(point, table),
-                                                          "FINISHED")
+                child, files = self._child(point, table)
+                if self._bulk:  # artifacts first: a run is never visible without them
+                    child.artifact_uri = artifact_uri(self._locations[point.experiment],
+                                                      child.run_id)
+                    write_artifacts(child.artifact_uri, files, self.uri)
+                    children.append(child)
+                else:
+                    self._log_child(child, files)
+                known[point.experiment][point.run_key] = (child.run_id, child.status)
+            if children:
+                insert_runs(self.client, children)  # one transaction for the whole batch
 
-    def _log_point(self, point, table: pa.Table) -> str:
-        from mlflow.entities import Metric, Param
-
+    def _child(self, point, table: pa.Table) -> tuple[ChildRun, dict]:
+        """The child run of a complete point, and its artifacts (name -> bytes or file)."""
         exp, cfg = point.experiment, point.cfg
         m = point_metrics(table, cfg.trials)
         status = "ok" if m["failed"] == 0 and m["refused"] == 0 else (
@@ -342,28 +362,36 @@ class Tracker:
             "vqe.driver": DRIVER,
             "budget": cfg.budget.name, **provenance.short_tags(),
         }
-        run = self.client.create_run(self._exp_ids[exp], run_name=point.run_key, tags=tags)
-        run_id = run.info.run_id
-        params = [Param(k, str(point.params[k])) for k in child_params(point)]
-        params.append(Param("trials", str(cfg.trials)))
-        now = int(time.time() * 1000)
+        params = {k: str(point.params[k]) for k in child_params(point)}
+        params["trials"] = str(cfg.trials)
         metrics = []
         for name in ("reward_mean", "reward_sd", "n_states", "wall_hits_mean"):
             if name in m:
-                metrics += [Metric(name, float(v), now, int(e))
+                metrics += [(name, float(v), int(e))
                             for e, v in zip(m["episode"], m[name], strict=True)]
-        self.client.log_batch(run_id, metrics=metrics, params=params)
-        stage = Path(self._tmp.name) / point.run_key  # one log_artifacts call: much cheaper
-        stage.mkdir()  # than one log_artifact per file (each looks the run up again)
-        shutil.copyfile(self.paths.point(exp, point.run_key), stage / f"{point.run_key}.parquet")
+        now = int(time.time() * 1000)
+        child = ChildRun(self._exp_ids[exp], point.run_key,
+                         "FAILED" if m["failed"] else "FINISHED", now, now, tags, params,
+                         metrics)
+        files: dict = {f"{point.run_key}.parquet": self.paths.point(exp, point.run_key)}
         if "reward_mean" in m:
-            png = learning_curve_png(m["episode"], m["reward_mean"], m.get("reward_sd"),
-                                     f"{exp} {point.run_key} ({m['ok']} trials)")
-            (stage / "learning_curve.png").write_bytes(png)
-        self.client.log_artifacts(run_id, str(stage))
-        shutil.rmtree(stage)
-        self.client.set_terminated(run_id, "FAILED" if m["failed"] else "FINISHED")
-        return run_id
+            files["learning_curve.png"] = learning_curve_png(
+                m["episode"], m["reward_mean"], m.get("reward_sd"),
+                f"{exp} {point.run_key} ({m['ok']} trials)")
+        return child, files
+
+    def _log_child(self, child: ChildRun, files: dict) -> None:
+        """Log ``child`` through the client, call by call (tracking servers)."""
+        from mlflow.entities import Metric, Param
+
+        run = self.client.create_run(child.experiment_id, run_name=child.name,
+                                     start_time=child.start_ms, tags=child.tags)
+        child.run_id = run.info.run_id
+        self.client.log_batch(
+            child.run_id, params=[Param(k, v) for k, v in child.params.items()],
+            metrics=[Metric(k, v, child.end_ms, step) for k, v, step in child.metrics])
+        write_artifacts(run.info.artifact_uri, files, self.uri)
+        self.client.set_terminated(child.run_id, child.status)
 
     def _finish(self) -> None:
         s = self._summary
