@@ -31,24 +31,6 @@ def bucket_coord(x, glo, ginv, gdims):
 
 
 @njit(cache=True)
-def link_sites(sites, count, glo, ginv, gdims, gstride, head, nxt):
-    """Linked-bucket grid of sites [0, count): each bucket's list in increasing order."""
-    head[:] = -1
-    nxt[:] = -1
-    dim = glo.shape[0]
-    tail = np.full(head.shape[0], -1, dtype=np.int64)
-    for i in range(count):
-        cell = 0
-        for d in range(dim):
-            cell += bucket_coord(sites[i, d], glo[d], ginv[d], gdims[d]) * gstride[d]
-        if tail[cell] < 0:
-            head[cell] = i
-        else:
-            nxt[tail[cell]] = i
-        tail[cell] = i
-
-
-@njit(cache=True)
 def candidate_nearest_batch(sites, count, glo, ginv, gdims, gstride, cstart, cand, points,
                             out):
     """Nearest site of each point via the candidate grid (points inside the grid box), or by

@@ -315,7 +315,7 @@ def _compile_loop(world, kind, fixed_dim=0):
                             length = step_min + step_span * u
                         if ph != cached_heading:
                             # cos and sin of the heading, remembered per 30-degree sector:
-                            # turns of +-30 degrees keep revisiting the same few headings
+                            # turns of +-turn_angle (30 by default) revisit the same headings
                             # (a hit needs the identical value: the numbers are those of
                             # recomputing every turn)
                             cached_heading = ph
