@@ -253,7 +253,8 @@ def _compile_loop(world, kind, fixed_dim=0):
         norm = wp[W_NORM]
         period = int(wp[W_MOVING_PERIOD]) if moving else 1
         disc_sq = wp[W_RADIUS] * wp[W_RADIUS]
-        n_baits = geo.shape[0]
+        # the bait world has two observation dimensions per bait
+        n_baits = fixed_dim // 2 if fixed_dim > 0 and world == WORLD_BAITVIEW else geo.shape[0]
         mask = np.uint64(table.shape[0] - 1)
         cached_heading = np.nan
         memo = np.full((16, 3), np.nan)  # (heading, cos, sin) by 30-degree sector
@@ -516,9 +517,12 @@ _LOOPS = {(w, k): _compile_loop(w, k) for w in (WORLD_BUGPOS, WORLD_BAITVIEW)
 _BUGPOS_SITES = _LOOPS[(WORLD_BUGPOS, KIND_SITES)]
 _BAITVIEW_SITES = _LOOPS[(WORLD_BAITVIEW, KIND_SITES)]
 
-# Loops for one observation size: the bait world with two baits (4-D, thesis chapter 4's VQE
-# with radius) spends most of a turn in distances, which unrolled run ~25 % faster.
-_FIXED_DIM_LOOPS = {(WORLD_BAITVIEW, KIND_RADIUS, 4): _compile_loop(WORLD_BAITVIEW, KIND_RADIUS, 4)}
+# Loops for one observation size, their loops over dimensions and baits unrolled: the bait
+# world with two baits (4-D, thesis chapter 4's VQE with radius: ~25 % faster) and Model I's
+# VQE sets (one bait, 2-D: ~12 % faster).
+_FIXED_DIM_LOOPS = {(WORLD_BAITVIEW, KIND_RADIUS, 4): _compile_loop(WORLD_BAITVIEW, KIND_RADIUS, 4),
+                    (WORLD_BAITVIEW, KIND_SITES, 2): _compile_loop(WORLD_BAITVIEW, KIND_SITES, 2)}
+_BAITVIEW_SITES_2D = _FIXED_DIM_LOOPS[(WORLD_BAITVIEW, KIND_SITES, 2)]
 
 
 def kernel(world: int, kind: int, dim: int = 0):
@@ -532,7 +536,9 @@ def kernel(world: int, kind: int, dim: int = 0):
 def run_site_turns(n, world, wp, geo, lp, policy, kind, *arrays):
     """The turn loop of a fixed VQE set (KIND_SITES) in either world, for compiled callers
     (``vqe.adapt.fast``, whose stores are VQE sets between changes); same arguments as the
-    ``kernel`` loops. Compiles the two loops it dispatches to."""
+    ``kernel`` loops. Compiles the three loops it dispatches to."""
     if world == WORLD_BUGPOS:
         return _BUGPOS_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
+    if arrays[3].shape[0] == 2:  # lo: Model I's 2-D observation
+        return _BAITVIEW_SITES_2D(n, world, wp, geo, lp, policy, kind, *arrays)
     return _BAITVIEW_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
