@@ -7,7 +7,15 @@ import pytest
 
 from vqe.config import ConfigError
 from vqe.nn import METHODS
-from vqe.nn.bench import COLUMNS, EXTRA_COLUMNS, _cached_sites, run_point, run_trial, table
+from vqe.nn.bench import (
+    COLUMNS,
+    EXTRA_COLUMNS,
+    _median_time,
+    clear_caches,
+    run_point,
+    run_trial,
+    table,
+)
 from vqe.nn.config import NN_ARRANGEMENTS, NN_METHODS, NNConfig, validate_nn
 from vqe.nn.sites import ARRANGEMENTS
 from vqe.result import EPISODE_COLUMNS
@@ -42,11 +50,26 @@ def test_run_point_is_deterministic_but_for_timings():
     cfg = {"nn": {"method": "lsh", "arrangement": "jittered", "n_sites": 80, "dims": 6,
                   "queries": 30, "repeats": 1}, "seed": 3}
     a = run_point(cfg, trial=1)
-    _cached_sites.cache_clear()  # regenerate the site set, do not reuse it
+    clear_caches()  # regenerate the site set and exact answers, do not reuse them
     b = run_point(cfg, trial=1)
     assert a.drop(columns=TIMING).equals(b.drop(columns=TIMING))
     c = run_point(cfg, trial=2)
     assert c.seed[0] != a.seed[0]
+
+
+def test_time_budget_stops_repeats_early_and_keeps_the_answers():
+    calls = []
+    med, out, runs = _median_time(lambda: calls.append(1) or len(calls), 5, budget=1e-9)
+    assert (runs, out, len(calls)) == (1, 1, 1)  # the first run already reached the budget
+    assert _median_time(lambda: None, 4, budget=0.0)[2] == 4  # no budget: every repeat
+    cfg = {"nn": {"method": "kdtree", "arrangement": "uniform", "n_sites": 300, "dims": 5,
+                  "queries": 50, "repeats": 4}, "seed": 1}
+    full = run_point(cfg, trial=0)
+    cfg["nn"]["time_budget"] = 1e-9
+    short = run_point(cfg, trial=0)
+    assert full.repeats[0] == 4 and short.repeats[0] == 1
+    same = [c for c in COLUMNS if c not in TIMING and c != "repeats"]
+    assert full[same].equals(short[same])
 
 
 def test_bad_config_is_one_line_error():

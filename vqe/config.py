@@ -131,7 +131,8 @@ class NNConfig:
     dims: int = 2  # dimensions of the space (thesis range 2..40)
     queries: int = 1000  # query points timed per repeat
     query_kind: str = "uniform"  # uniform (in the cube) | near (about half a spacing from a site)
-    repeats: int = 5  # timing repeats; the median is reported
+    repeats: int = 5  # timing repeats (at most); the median is reported
+    time_budget: float = 0.0  # seconds: repeats stop once their total reaches it (0 = off)
     angle: float = 30.0  # rotated: rotation of each coordinate plane, degrees
     jitter: float = 0.25  # jittered: half-width of the per-coordinate noise, in cell widths
     radius_scale: float = 0.5  # radius: r = radius_scale * n_sites^(-1/dims)
@@ -192,6 +193,7 @@ def validate_nn(nn: NNConfig) -> NNConfig:
     _check(nn.dims >= 1, "nn.dims", ">= 1", nn.dims)
     _check(nn.queries >= 1, "nn.queries", ">= 1", nn.queries)
     _check(nn.repeats >= 1, "nn.repeats", ">= 1", nn.repeats)
+    _check(nn.time_budget >= 0.0, "nn.time_budget", ">= 0", nn.time_budget)
     _check(nn.jitter >= 0.0, "nn.jitter", ">= 0", nn.jitter)
     _check(nn.radius_scale > 0.0, "nn.radius_scale", "> 0", nn.radius_scale)
     _check(nn.step_ratio > 0.0, "nn.step_ratio", "> 0", nn.step_ratio)

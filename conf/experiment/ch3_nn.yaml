@@ -7,27 +7,34 @@
 # One point = one method on one site set: build time, query time per query, bytes, recall
 # (vqe.nn.bench.run_point; columns in docs/nn.md). No learning: episodes/turns are unused (1).
 # Thesis grid: 5 x 5 x 4 x 7 x 2 = 1400 points, 3 trials (site sets) each; resident memory is
-# measured in a child process on trial 0 of every point. Quick: 5 x 3 x 2 x 2 = 60 points.
+# measured in a child process on trial 0 of every point. Timing repeats (at most 5) stop once
+# they took nn.time_budget seconds: a batch of 1000 queries at 10^5 sites in 40-D takes
+# seconds, and five of them would make the grid a day's work. Quick: 5 x 3 x 2 x 2 = 60 points.
 # Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
 experiment: ch3_nn
 budgets:
-  thesis: {episodes: 1, turns: 1, trials: 3, queries: 1000, repeats: 5, rss_trials: 1}
-  quick: {episodes: 1, turns: 1, trials: 1, queries: 200, repeats: 3, rss_trials: 0}
+  thesis: {episodes: 1, turns: 1, trials: 3, queries: 1000, repeats: 5, time_budget: 1.0,
+           rss_trials: 1}
+  quick: {episodes: 1, turns: 1, trials: 1, queries: 200, repeats: 3, time_budget: 0.0,
+          rss_trials: 0}
 nn:
   queries: ${budgets.${budget.name}.queries}
   repeats: ${budgets.${budget.name}.repeats}
+  time_budget: ${budgets.${budget.name}.time_budget}
   rss_trials: ${budgets.${budget.name}.rss_trials}
 
 hydra:
   launcher:
     trial_fn: vqe.nn.bench:run_trial  # one row per trial as a one-episode TrialResult
   sweeper:
+    # the last key varies fastest: the methods of one site set and query kind are adjacent,
+    # so a worker reuses the site set and brute force's exact answers (vqe.nn.bench caches)
     params:
-      nn.method: brute,kdtree,grid,lsh,ann
       nn.arrangement: lattice,rotated,jittered,radius,uniform
       nn.n_sites: 100,1000,10000,100000
       nn.dims: 2,4,8,16,24,32,40
       nn.query_kind: uniform,near
+      nn.method: brute,kdtree,grid,lsh,ann
     quick_params:
       nn.arrangement: lattice,radius,uniform
       nn.n_sites: 100,1000

@@ -7,7 +7,7 @@ driver; :func:`table` loops it over a grid for ad-hoc use. Columns (``COLUMNS``,
 method          str     nn.method
 arrangement     str     nn.arrangement (vqe.nn.sites)
 n_sites, dims   int     size of the site set
-build_s         float   median seconds to build the structure over ``repeats`` builds
+build_s         float   median seconds to build the structure over up to nn.repeats builds
 query_s         float   median seconds per query (a batch of n_queries, over ``repeats``)
 bytes           int     the structure's own bytes (``nbytes``)
 recall          float   fraction of queries answered with a site at the exact nearest
@@ -16,7 +16,8 @@ n_queries       int     query points per timed batch
 seed            int     the trial's derived seed (vqe.seeding.trial_seed(seed, trial))
 trial           int     trial index
 query_kind      str     nn.query_kind
-repeats         int     timing repeats
+repeats         int     query batches timed: nn.repeats, or fewer when nn.time_budget > 0
+                        and the batches reached it (builds are timed the same way)
 index_agree     float   fraction of queries whose index equals brute force's (ties -> lowest)
 fallback_frac   float   LSH: fraction of queries with no colliding candidate (else 0);
                         LSH recall of hashing alone = recall - fallback_frac when
@@ -83,7 +84,12 @@ def _nn_and_seed(cfg) -> tuple[NNConfig, int]:
     return nn, seed
 
 
-@lru_cache(maxsize=2)
+# Cache sizes: the three trials' site sets of a point (and their exact answers), so that the
+# methods of a (site set, trial), adjacent in the sweep's order, reuse them in a worker.
+_CACHED = 4
+
+
+@lru_cache(maxsize=_CACHED)
 def _cached_sites(arrangement: str, n_sites: int, dims: int, seed: int,
                   params: tuple) -> np.ndarray:
     rng = np.random.default_rng(np.random.SeedSequence(seed))
@@ -92,21 +98,52 @@ def _cached_sites(arrangement: str, n_sites: int, dims: int, seed: int,
     return sites
 
 
+def _site_key(nn: NNConfig, seed: int) -> tuple:
+    return nn.arrangement, nn.n_sites, nn.dims, seed, tuple(sorted(site_params(nn).items()))
+
+
 def point_sites(nn: NNConfig, seed: int) -> np.ndarray:
     """The (read-only) site set of a point: depends on the arrangement, sizes and seed only,
     so every method of a trial is measured on the same sites. Cached (the radius set takes
     about a minute at 10^5 sites in 40 dimensions)."""
-    params = tuple(sorted(site_params(nn).items()))
-    return _cached_sites(nn.arrangement, nn.n_sites, nn.dims, seed, params)
+    return _cached_sites(*_site_key(nn, seed))
 
 
-def _median_time(fn, repeats: int) -> tuple[float, object]:
+@lru_cache(maxsize=_CACHED)
+def _cached_queries(site_key: tuple, kind: str, n_queries: int, seed: int) -> tuple:
+    sites = _cached_sites(*site_key)
+    rng = np.random.default_rng(np.random.SeedSequence(seed))
+    queries = make_queries(kind, n_queries, sites, rng)
+    exact_i, exact_d = BruteForce().build(sites).query_with_distance(queries)
+    for a in (queries, exact_i, exact_d):
+        a.flags.writeable = False
+    return queries, exact_i, exact_d
+
+
+def point_queries(nn: NNConfig, site_seed: int, query_seed: int) -> tuple:
+    """(queries, exact nearest indices, exact squared distances) of a point, read-only: a
+    function of the site set, the query kind and count and the seed, shared by every method
+    (brute force's answers at 10^5 sites in 40-D take seconds). Cached like the sites."""
+    return _cached_queries(_site_key(nn, site_seed), nn.query_kind, nn.queries, query_seed)
+
+
+def clear_caches() -> None:
+    """Forget the cached site sets and exact answers (tests: regenerate, do not reuse)."""
+    _cached_sites.cache_clear()
+    _cached_queries.cache_clear()
+
+
+def _median_time(fn, repeats: int, budget: float = 0.0) -> tuple[float, object, int]:
+    """(median seconds, last result, runs) of up to ``repeats`` runs of fn, stopping early
+    once the runs took ``budget`` seconds in all (budget > 0; at least one run)."""
     times, out = [], None
     for _ in range(repeats):
         t0 = time.perf_counter()
         out = fn()
         times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
+        if 0.0 < budget <= sum(times):
+            break
+    return statistics.median(times), out, len(times)
 
 
 def _row(nn: NNConfig, seed: int, trial: int, **values) -> dict:
@@ -139,8 +176,7 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
     site_seed = stream_seed(ts, STREAM_SITES)
     try:
         sites = point_sites(nn, site_seed)
-        rng_q = np.random.default_rng(np.random.SeedSequence(stream_seed(ts, STREAM_QUERIES)))
-        queries = make_queries(nn.query_kind, nn.queries, sites, rng_q)
+        queries, exact_i, exact_d = point_queries(nn, site_seed, stream_seed(ts, STREAM_QUERIES))
         params = method_params(nn, stream_seed(ts, STREAM_METHOD))
         if nn.method == "grid":
             from vqe.nn.grid import available
@@ -149,15 +185,15 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
                 return frame([_row(nn, ts, trial, status="unavailable",
                                    message="vqe.stores.index.GridIndex not importable")])
         make_method(nn.method, **params).build(sites[:8]).query(queries[:2])  # warm-up (JIT)
-        build_s, method = _median_time(lambda: make_method(nn.method, **params).build(sites),
-                                       nn.repeats)
+        build_s, method, _ = _median_time(
+            lambda: make_method(nn.method, **params).build(sites), nn.repeats, nn.time_budget)
         answers = []
-        query_s, _ = _median_time(lambda: answers.append(method.query(queries)), nn.repeats)
+        query_s, _, runs = _median_time(lambda: answers.append(method.query(queries)),
+                                        nn.repeats, nn.time_budget)
         got = answers[0]
         if any(not np.array_equal(got, a) for a in answers[1:]):
             raise RuntimeError("repeated queries gave different answers")
-        exact_i, exact_d = BruteForce().build(sites).query_with_distance(queries)
-        values = {"build_s": build_s, "query_s": query_s / nn.queries,
+        values = {"build_s": build_s, "query_s": query_s / nn.queries, "repeats": runs,
                   "bytes": method.nbytes, **_accuracy(sites, queries, got, exact_i, exact_d)}
         if nn.method == "lsh":
             values.update(method.last_stats)
