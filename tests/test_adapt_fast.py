@@ -8,7 +8,7 @@ import pytest
 import vqe.adapt.runner as adapt_runner
 from vqe.adapt.blocks import BlockVotes, min_pairwise_distance, stv_points
 from vqe.adapt.controller import AdditionController
-from vqe.adapt.fast import StvPipe
+from vqe.adapt.fast import MAX_DIM, StvPipe
 from vqe.adapt.integrate import greedy_at, greedy_at_reference
 from vqe.adapt.lbg import lbg
 from vqe.adapt.stv import StvExtractor
@@ -28,6 +28,20 @@ def _trace(rng, t, n_actions=4, p_keep=0.6, p_reward=0.02, rows=40):
     u = rng.random(t)
     event = np.where(u < p_reward, 1, np.where(u < 2 * p_reward, -1, 0)).astype(np.int8)
     return obs, nxt, act, event, rng.integers(0, rows, t)
+
+
+def test_numpy_sums_up_to_max_dim_terms_in_order():
+    """The compiled passes add coordinates one after another; they stand in for the twins'
+    numpy sums only where numpy does the same (numpy 2.x: fewer than 8 terms; 8 and more are
+    summed pairwise, which the last check shows, so MAX_DIM cannot be raised silently)."""
+    rng = np.random.default_rng(5)
+    for dim in range(1, MAX_DIM + 2):
+        x = rng.standard_normal((4000, dim)) * 10.0 ** rng.uniform(-4, 4, (4000, dim))
+        seq = np.zeros(4000)
+        for d in range(dim):
+            seq += x[:, d]
+        same = np.array_equal(x.sum(axis=1), seq)
+        assert same if dim <= MAX_DIM else not same, dim
 
 
 def _chunks(tr, rng, longest=700):

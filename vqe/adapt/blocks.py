@@ -144,7 +144,7 @@ class BlockVotes:
 
 def min_pairwise_distance(sites: np.ndarray, fast: bool | None = None) -> float:
     """Smallest Euclidean distance between two distinct sites (inf for fewer than two).
-    fast: a compiled scan (vqe.adapt.fast.min_pair_sq; default for D <= 8), else numpy."""
+    fast: a compiled scan (vqe.adapt.fast.min_pair_sq; default for D <= 7), else numpy."""
     sites = np.asarray(sites, np.float64)
     if sites.ndim == 2 and (sites.shape[1] <= MAX_DIM if fast is None else fast):
         return float(np.sqrt(min_pair_sq(np.ascontiguousarray(sites)))) if len(sites) > 1 \

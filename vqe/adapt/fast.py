@@ -30,7 +30,7 @@ from numba import njit
 
 from vqe.kernels.turns import run_site_turns
 
-MAX_DIM = 8  # numpy sums <= 8 terms sequentially; beyond that the twins are used
+MAX_DIM = 7  # numpy sums < 8 terms sequentially (8 and more pairwise); beyond: the twins
 EVENT_REWARD = 1
 POINT_CODES = {"mid": 0, "start": 1, "end": 2}
 

@@ -170,7 +170,7 @@ def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: flo
     per refine; step: fraction of the way to the centroid a QV moves per iteration, (0, 1]
     (1 = classical LBG / Lloyd); spread: split while the worst group's RMS radius exceeds this
     (observation units, >= 0); k_init: QVs placed at random input vectors to start (1..k_max);
-    fast: compiled assign / refine passes (vqe.adapt.fast; default when D <= 8), else their
+    fast: compiled assign / refine passes (vqe.adapt.fast; default when D <= 7), else their
     numpy twins -- the same bytes either way.
     """
     points = np.ascontiguousarray(points, np.float64)

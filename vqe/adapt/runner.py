@@ -199,5 +199,5 @@ class AdaptiveRun:
 
 def make_controller(runner, fast: bool | None = None) -> AdaptiveRun:
     """The adaptive run of a ``vqe.trial.TrialRunner`` whose store is addition | integration.
-    fast: compiled passes and chunk loop (default where D <= 8), else the Python twins."""
+    fast: compiled passes and chunk loop (default where D <= 7), else the Python twins."""
     return AdaptiveRun(runner, fast)
