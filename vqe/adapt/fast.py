@@ -260,6 +260,8 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                 flat = flat * blocks + c
         g = flat * n_actions + out_act[v]
         out_grp[v] = g
+        for d in range(dim):  # the batch's own sums, in vote order
+            tmp[g, d] += out_pts[v, d]
         count[g] += 1
         if count[g] == need:
             crossed[g] = serial
@@ -269,10 +271,6 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
         if voted < batch:
             continue
         # the batch is complete: its sums join the groups', its points leave the queue
-        for m in range(base, base + batch):
-            g = out_grp[m]
-            for d in range(dim):
-                tmp[g, d] += out_pts[m, d]
         for m in range(base, base + batch):  # a group's later turns add 0.0 (sums are
             g = out_grp[m]  # never -0.0)
             for d in range(dim):
