@@ -295,8 +295,11 @@ def _compile_loop(world, kind, fixed_dim=0):
                             u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
                             a = min(int(u * n_actions), n_actions - 1)
                         else:
+                            best_q = q[row, 0]
                             for b in range(1, n_actions):
-                                if q[row, b] > q[row, a]:
+                                v = q[row, b]
+                                if v > best_q:
+                                    best_q = v
                                     a = b
                     else:
                         a = _select_weighted(policy, q, row, u, temperature, weights)
