@@ -215,3 +215,30 @@ def test_backends_give_the_same_records(tmp_path, backend):
     run_sweep(grid(tmp_path / "b", ns=(4, 6)), backend=backend, n_jobs=2)
     assert records(tmp_path / "a") == records(tmp_path / "b")
     assert snapshots(tmp_path / "a") == snapshots(tmp_path / "b")
+
+
+def _thread_vars() -> dict[str, str | None]:
+    from vqe.sweep.backends import THREAD_VARS
+
+    return {var: os.environ.get(var) for var in THREAD_VARS}
+
+
+def test_loky_workers_share_the_cores_between_their_thread_pools(monkeypatch):
+    """Each of n loky workers gets cores // n threads for BLAS, OpenMP and the like (joblib's
+    rule), and a variable the user set is passed on as it is."""
+    import joblib
+
+    from vqe.sweep.backends import THREAD_VARS, make_pool
+
+    for var in THREAD_VARS:
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")
+    pool = make_pool("loky", n_jobs=2)
+    try:
+        pool.submit(0, _thread_vars)
+        ((task, seen),) = pool.collect(timeout=120)
+    finally:
+        pool.close()
+    share = str(max(joblib.cpu_count() // 2, 1))
+    assert task == 0 and seen["MKL_NUM_THREADS"] == "3"
+    assert all(v == share for k, v in seen.items() if k != "MKL_NUM_THREADS"), seen

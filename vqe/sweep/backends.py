@@ -12,6 +12,7 @@ engine. A task whose worker died comes back as the exception instead of an Outco
 from __future__ import annotations
 
 import concurrent.futures as cf
+import os
 from collections.abc import Callable
 from typing import Any
 
@@ -58,6 +59,22 @@ class SerialPool(Pool):
         return done
 
 
+# Thread pools of native libraries (BLAS, OpenMP, numba's parallel layer) in worker processes:
+# cores // workers threads each, unless the variable is set, as joblib's own loky backend does;
+# else two workers on two cores would each start two BLAS threads (numpy's calls in a trial,
+# brute-force search in ch3_nn) and the threads would fight over the cores.
+THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
+               "VECLIB_MAXIMUM_THREADS", "NUMBA_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+
+
+def thread_limits(workers: int) -> dict[str, str]:
+    """The worker processes' thread-count variables for ``workers`` workers."""
+    import joblib
+
+    n = str(max(joblib.cpu_count() // max(workers, 1), 1))
+    return {var: os.environ.get(var, n) for var in THREAD_VARS}
+
+
 class LokyPool(Pool):
     name = "loky"
     isolates_failures = False
@@ -75,7 +92,8 @@ class LokyPool(Pool):
         from joblib.externals.loky import get_reusable_executor
 
         # Returns the running pool, or a fresh one if a worker death broke it.
-        return get_reusable_executor(max_workers=self.workers, timeout=60)
+        return get_reusable_executor(max_workers=self.workers, timeout=60,
+                                     env=thread_limits(self.workers))
 
     def submit(self, task_id: int, fn: Callable, *args: Any) -> None:
         self._futures[self._executor().submit(fn, *args)] = task_id
