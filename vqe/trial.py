@@ -104,7 +104,7 @@ class TrialRunner:
         done = 0
         while done < n or self.clock[1] < 0:
             tr = self._no_trace if trace is None else tuple(a[done:] for a in trace)
-            turns = kernel(w.kind, self.store.kind, w.dim)
+            turns = kernel(w.kind, self.store.kind, w.dim, w.n_actions)
             done += turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
                           self.rng, self.pos, self.clock, counts, *tr)
             if done < n or self.clock[1] < 0:

@@ -216,9 +216,10 @@ def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
 
 
 # ---------------------------------------------------------------- the loop
-def _compile_loop(world, kind, fixed_dim=0):
+def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
     """The turn loop for one (world, store kind), both constants of the compiled code, and
-    with ``fixed_dim`` > 0 for observations of that many dimensions only (its loops unrolled).
+    with ``fixed_dim`` > 0 for observations of that many dimensions only, ``fixed_actions`` > 0
+    for that many actions only (their loops unrolled).
     """
 
     @njit(cache=True)
@@ -228,7 +229,9 @@ def _compile_loop(world, kind, fixed_dim=0):
               rng, pos, clock, counts, tr_obs, tr_next, tr_act, tr_event, tr_row):
         # a constant for Model II and a fixed_dim loop: the loops over dimensions are unrolled
         dim = 2 if world == WORLD_BUGPOS else (fixed_dim if fixed_dim > 0 else lo.shape[0])
-        n_actions = q.shape[1]
+        n_actions = fixed_actions if fixed_actions > 0 else q.shape[1]
+        if q.shape[1] != n_actions:
+            raise ValueError("turn loop compiled for another number of actions")
         arena = wp[W_ARENA]
         step_length = wp[W_STEP]
         alpha, gamma, epsilon, temperature = lp[0], lp[1], lp[2], lp[3]
@@ -511,7 +514,7 @@ def _compile_loop(world, kind, fixed_dim=0):
         return done
 
     turns.__doc__ = (f"The turn loop for world {world}, store kind {kind}, dimensions "
-                     f"{fixed_dim or 'any'} (see the module).")
+                     f"{fixed_dim or 'any'}, actions {fixed_actions or 'any'} (see the module).")
     return turns
 
 
@@ -520,28 +523,35 @@ _LOOPS = {(w, k): _compile_loop(w, k) for w in (WORLD_BUGPOS, WORLD_BAITVIEW)
 _BUGPOS_SITES = _LOOPS[(WORLD_BUGPOS, KIND_SITES)]
 _BAITVIEW_SITES = _LOOPS[(WORLD_BAITVIEW, KIND_SITES)]
 
-# Loops for one observation size, their loops over dimensions and baits unrolled: the bait
-# world with two baits (4-D, thesis chapter 4's VQE with radius: ~25 % faster) and Model I's
-# VQE sets (one bait, 2-D: ~12 % faster).
-_FIXED_DIM_LOOPS = {(WORLD_BAITVIEW, KIND_RADIUS, 4): _compile_loop(WORLD_BAITVIEW, KIND_RADIUS, 4),
-                    (WORLD_BAITVIEW, KIND_SITES, 2): _compile_loop(WORLD_BAITVIEW, KIND_SITES, 2)}
-_BAITVIEW_SITES_2D = _FIXED_DIM_LOOPS[(WORLD_BAITVIEW, KIND_SITES, 2)]
+# Loops for the thesis's usual shapes, (world, kind, observation dimensions, actions), their
+# loops over dimensions, baits and actions unrolled: Model II with 4 actions (Q-Table and VQE
+# sets: ~9 % faster), Model I's VQE sets (2-D, 3 actions: ~12 % for the dimensions), the bait
+# world with two baits and VQE with radius (4-D, thesis chapter 4: ~25 % for the dimensions).
+_SHAPED_LOOPS = {key: _compile_loop(*key) for key in (
+    (WORLD_BUGPOS, KIND_LATTICE, 2, 4), (WORLD_BUGPOS, KIND_SITES, 2, 4),
+    (WORLD_BAITVIEW, KIND_SITES, 2, 3), (WORLD_BAITVIEW, KIND_RADIUS, 4, 3))}
+_BUGPOS_SITES_4 = _SHAPED_LOOPS[(WORLD_BUGPOS, KIND_SITES, 2, 4)]
+_BAITVIEW_SITES_2D_3 = _SHAPED_LOOPS[(WORLD_BAITVIEW, KIND_SITES, 2, 3)]
 
 
-def kernel(world: int, kind: int, dim: int = 0):
+def kernel(world: int, kind: int, dim: int = 0, n_actions: int = 0):
     """The turn loop compiled for (world, store kind) and, where one exists, for observations
-    of ``dim`` dimensions (arguments: the module docstring). Python callers use this: only
-    the loops a process runs get compiled (once per machine, numba's cache)."""
-    return _FIXED_DIM_LOOPS.get((world, kind, dim)) or _LOOPS[(world, kind)]
+    of ``dim`` dimensions and ``n_actions`` actions (arguments: the module docstring). Python
+    callers use this: only the loops a process runs get compiled (once per machine, numba's
+    cache)."""
+    return _SHAPED_LOOPS.get((world, kind, dim, n_actions)) or _LOOPS[(world, kind)]
 
 
 @njit(cache=True)
 def run_site_turns(n, world, wp, geo, lp, policy, kind, *arrays):
     """The turn loop of a fixed VQE set (KIND_SITES) in either world, for compiled callers
     (``vqe.adapt.fast``, whose stores are VQE sets between changes); same arguments as the
-    ``kernel`` loops. Compiles the three loops it dispatches to."""
+    ``kernel`` loops. Compiles the four loops it dispatches to."""
+    n_actions = arrays[1].shape[1]  # q
     if world == WORLD_BUGPOS:
+        if n_actions == 4:
+            return _BUGPOS_SITES_4(n, world, wp, geo, lp, policy, kind, *arrays)
         return _BUGPOS_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
-    if arrays[3].shape[0] == 2:  # lo: Model I's 2-D observation
-        return _BAITVIEW_SITES_2D(n, world, wp, geo, lp, policy, kind, *arrays)
+    if arrays[3].shape[0] == 2 and n_actions == 3:  # lo: Model I's 2-D observation
+        return _BAITVIEW_SITES_2D_3(n, world, wp, geo, lp, policy, kind, *arrays)
     return _BAITVIEW_SITES(n, world, wp, geo, lp, policy, kind, *arrays)
