@@ -53,9 +53,18 @@ def artifact_uri(experiment_location: str, run_id: str) -> str:
     return append_to_uri_path(experiment_location, run_id, ARTIFACTS)
 
 
+def _put(folder: Path, files: dict[str, bytes | Path]) -> None:
+    import shutil
+
+    for name, data in files.items():
+        if isinstance(data, Path):
+            shutil.copyfile(data, folder / name)
+        else:
+            (folder / name).write_bytes(data)
+
+
 def write_artifacts(uri: str, files: dict[str, bytes | Path], tracking_uri: str) -> None:
     """Put ``files`` (name -> bytes, or a local file to copy) under the artifact ``uri``."""
-    import shutil
     import tempfile
 
     from mlflow.store.artifact.artifact_repository_registry import get_artifact_repository
@@ -64,18 +73,10 @@ def write_artifacts(uri: str, files: dict[str, bytes | Path], tracking_uri: str)
     if uri.startswith("file:"):  # a local folder: write in place, no staging copy
         folder = Path(local_file_uri_to_path(uri))
         folder.mkdir(parents=True, exist_ok=True)
-        for name, data in files.items():
-            if isinstance(data, Path):
-                shutil.copyfile(data, folder / name)
-            else:
-                (folder / name).write_bytes(data)
+        _put(folder, files)
         return
     with tempfile.TemporaryDirectory(prefix="vqe-artifacts-") as stage:
-        for name, data in files.items():
-            if isinstance(data, Path):
-                shutil.copyfile(data, Path(stage, name))
-            else:
-                Path(stage, name).write_bytes(data)
+        _put(Path(stage), files)
         get_artifact_repository(uri, tracking_uri=tracking_uri).log_artifacts(stage)
 
 
