@@ -59,8 +59,10 @@ def measure(points: int = 300, trials: int = 2, episodes: int = 5, turns: int = 
     return {
         "points": points, "trials": trials, "turns_per_trial": episodes * turns,
         "workers": summary.workers, "backend": backend, "tracking": tracking,
-        "wall_s": round(wall, 3), "compute_s": round(summary.cpu_seconds, 3),
-        "trial_wall_s": round(summary.compute_seconds, 3),
+        # microseconds: a short sweep's compute is a few hundredths of a second, which
+        # rounding to milliseconds would shift by percents against the ratio
+        "wall_s": round(wall, 6), "compute_s": round(summary.cpu_seconds, 6),
+        "trial_wall_s": round(summary.compute_seconds, 6),
         "ratio": round(wall / ideal, 4),
         "overhead_ms_per_point": round(1000 * (wall - ideal) * summary.workers / points, 2),
         "turns_per_s": round(summary.turns / wall),
