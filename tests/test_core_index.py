@@ -80,3 +80,48 @@ def test_compiled_candidate_lists_equal_the_k_d_tree_build():
 
         tied += int(np.sum(_scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride, _TIE) < 0))
     assert tied > 0  # the tree's tie-breaking was exercised
+
+
+def radius_lists_reference(sites, st, r_list):
+    """Each bucket's list by definition: the sites whose distance to the bucket's box (edge
+    buckets open outward) is at most r_list, in increasing index order."""
+    lists = {}
+    dims = [range(int(g)) for g in st.gdims]
+    for cell_coord in np.ndindex(*[len(d) for d in dims]):
+        c = np.array(cell_coord)
+        low = np.where(c > 0, st.glo + c * st.gh, -np.inf)
+        high = np.where(c < st.gdims - 1, st.glo + (c + 1) * st.gh, np.inf)
+        gap = np.maximum(0.0, np.maximum(low - sites, sites - high))
+        lists[int(c @ st.gstride)] = np.flatnonzero((gap**2).sum(axis=1) <= r_list**2)
+    return lists
+
+
+@pytest.mark.parametrize("dim, radius", [(2, 0.02), (4, 0.12)])
+def test_radius_lists_hold_the_sites_within_the_radius_of_each_bucket(dim, radius):
+    """The radius store's lists, grown from a store of capacity 4 (so they move, and the
+    store grows and compacts them, many times), equal their definition; a query of the
+    compiled loop equals brute force over the sites (tested in test_core_trial)."""
+    from vqe.kernels.index import LIST_SLACK, radius_insert, segment_slots
+    from vqe.stores import grow, radius_store
+
+    st = radius_store(radius, np.zeros(dim), np.ones(dim), 3, 1.0, capacity=4)
+    rng = np.random.default_rng(dim)
+    r_list = radius * LIST_SLACK
+    points = rng.random((600, dim)) * 1.2 - 0.1  # some beyond the grid's box
+    for row, x in enumerate(points):
+        if row + 2 > st.q.shape[0]:
+            st = grow(st)
+        radius_insert(x, row, r_list, st.glo, st.gh, st.ginv, st.gdims, st.gstride, st.fill,
+                      st.cstart, st.cand)
+        st.count[0] = row + 1
+    n_buckets = st.fill.shape[0] - 1
+    assert st.fill[n_buckets] == st.fill[:n_buckets].max()
+    for cell, expected in radius_lists_reference(points, st, r_list).items():
+        got = st.cand[st.cstart[cell]: st.cstart[cell] + st.fill[cell]]
+        np.testing.assert_array_equal(got, expected)
+        assert st.cstart[cell] + segment_slots(st.fill[cell]) <= st.cstart[n_buckets]
+    # segments do not overlap
+    used = [(st.cstart[b], st.cstart[b] + segment_slots(st.fill[b]))
+            for b in range(n_buckets) if st.fill[b]]
+    used.sort()
+    assert all(a[1] <= b[0] for a, b in zip(used, used[1:], strict=False))

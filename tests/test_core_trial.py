@@ -1,14 +1,16 @@
 """A trial is a pure function of (configuration, seed); stores count what they hold."""
 
+import functools
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
+import vqe.trial
 from vqe.config import BudgetConfig, ConfigError, EnvConfig, RunConfig, StoreConfig, validate
 from vqe.result import ORIGIN_RADIUS
-from vqe.stores import MemoryBudgetError, lattice_bytes
+from vqe.stores import MemoryBudgetError, lattice_bytes, radius_store
 from vqe.stores.index import brute_nearest
 from vqe.trial import TrialRunner, run_trial
 
@@ -101,3 +103,22 @@ def test_out_of_range_values_are_named(key, value, fragment):
     setattr(c.learner, key, value)
     with pytest.raises(ConfigError, match=fragment.replace(".", r"\.")):
         validate(c)
+
+
+def test_radius_store_growing_from_tiny_capacity_changes_nothing(monkeypatch):
+    """A radius store that starts with room for 4 sites (so the loop stops for room, and the
+    store grows and compacts its lists, again and again) gives the same trial as one that
+    starts with the default room."""
+    c = cfg("baitworld", "radius", radius=0.05)
+    a = TrialRunner(c, 0)
+    a.run(8000)
+    monkeypatch.setattr(vqe.trial, "radius_store", functools.partial(radius_store, capacity=4))
+    b = TrialRunner(c, 0)
+    assert b.store.q.shape[0] == 4
+    b.run(8000)
+    count = int(a.store.count[0])
+    assert count > 300 and b.store.q.shape[0] > 256
+    assert int(b.store.count[0]) == count
+    for field in ("q", "visits", "sites"):
+        np.testing.assert_array_equal(getattr(a.store, field)[:count],
+                                      getattr(b.store, field)[:count])

@@ -16,6 +16,8 @@ CASES = [
     ("model1", "vqe", {"n": 7}, {"random_step": True, "moving": True}),
     ("model1", "lattice", {"n": 5}, {}),
     ("baitworld", "radius", {"radius": 0.1}, {"n_baits": 2}),
+    ("baitworld", "radius", {"radius": 0.02}, {"n_baits": 1}),  # lists move, the store grows
+    ("baitworld", "radius", {"radius": 0.2}, {"n_baits": 3}),  # 6-D: one bucket
     ("baitworld", "qblock", {"n": 4}, {"n_baits": 3}),
 ]
 

@@ -887,7 +887,7 @@ def drive(ctl, world, wp, geo, lp, policy, st, rng, pos, clock, counts, trace, p
                 break
         run_site_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits, st.lo,
                   st.inv_w, st.n, st.keys, st.table, st.sites, st.origin, st.stage, st.glo,
-                  st.gh, st.ginv, st.gdims, st.gstride, st.head, st.nxt, st.cstart, st.cand,
+                  st.gh, st.ginv, st.gdims, st.gstride, st.cstart, st.cand, st.fill,
                   st.params, rng, pos, clock, counts, obs[:k], nobs[:k], act[:k], event[:k],
                   row[:k])
         left -= k

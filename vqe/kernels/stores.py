@@ -8,8 +8,9 @@ describes any store; ``kind`` picks the behaviour:
   linear probing) to a row created on first visit.
 - KIND_SITES (VQE set, thesis 3.2): row = nearest site (Euclidean; ties -> lowest index),
   found through a candidate grid (``vqe.kernels.index``).
-- KIND_RADIUS (VQE with radius, thesis 4.3): nearest site through a linked-bucket grid; when it
-  is farther than ``radius`` a new site is created at the observation.
+- KIND_RADIUS (VQE with radius, thesis 4.3): nearest site through a grid whose buckets list the
+  sites within the radius of them; when none is within ``radius`` a new site is created at the
+  observation.
 
 The loop takes the fields as separate arguments (``*store``): numba pays a reference-count
 round trip for every array handed to a helper call, so the hot path calls none.
@@ -41,8 +42,10 @@ class StoreArrays(NamedTuple):
     keys: (cap, D) int16 Q-Block cell coordinates; table: (2^k,) int64 slots holding row + 1.
     sites: (cap, D) site coordinates; origin (int8), stage (int16): per-site provenance.
     Grid (vqe.kernels.index): glo, gh, ginv (D,) float64; gdims, gstride (D,) int64;
-    head (n_buckets,), nxt (cap,) linked buckets; cstart (n_buckets + 1,), cand: candidates.
-    params: float64[2] = (radius^2, q_init).
+    cstart (n_buckets + 1,), cand: each bucket's list of sites (KIND_SITES: candidates, CSR;
+    KIND_RADIUS: sites within the radius, in segments); fill (n_buckets + 1,): KIND_RADIUS's
+    list lengths, then the longest (``vqe.kernels.index``).
+    params: float64 (radius^2, q_init) and, KIND_RADIUS only, the most lists one new site joins.
     """
 
     kind: int
@@ -62,10 +65,9 @@ class StoreArrays(NamedTuple):
     ginv: np.ndarray
     gdims: np.ndarray
     gstride: np.ndarray
-    head: np.ndarray
-    nxt: np.ndarray
     cstart: np.ndarray
     cand: np.ndarray
+    fill: np.ndarray
     params: np.ndarray
 
 
@@ -79,8 +81,8 @@ def empty_fields(dim: int, n_actions: int) -> dict:
         sites=np.zeros((0, dim)), origin=np.zeros(0, dtype=np.int8),
         stage=np.zeros(0, dtype=np.int16), glo=np.zeros(dim), gh=np.ones(dim),
         ginv=np.ones(dim), gdims=np.ones(dim, dtype=np.int64),
-        gstride=np.ones(dim, dtype=np.int64), head=np.full(1, -1, dtype=np.int64),
-        nxt=i1.copy(), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(), params=np.zeros(2),
+        gstride=np.ones(dim, dtype=np.int64), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(),
+        fill=np.zeros(1, dtype=np.int64), params=np.zeros(2),
     )
 
 

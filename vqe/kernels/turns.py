@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit
 
-from vqe.kernels.index import bucket_coord
+from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
 from vqe.kernels.rng import step
 from vqe.kernels.stores import (
     KIND_LATTICE,
@@ -184,27 +184,6 @@ def _select_weighted(policy, q, row, u, temperature, weights):
 
 # ---------------------------------------------------------------- value stores (SPEC section 4)
 @njit(cache=True, inline="always")
-def _radius_insert(x, dim, row, sites, origin, stage, glo, ginv, gdims, gstride, head, nxt):
-    """VQE with radius: site ``row`` at x, appended to its bucket's list (indices grow, so the
-    list stays sorted)."""
-    for d in range(dim):
-        sites[row, d] = x[d]
-    origin[row] = ORIGIN_RADIUS
-    stage[row] = 0
-    cell = 0
-    for d in range(dim):
-        cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
-    nxt[row] = -1
-    j = head[cell]
-    if j < 0:
-        head[cell] = row
-    else:
-        while nxt[j] >= 0:
-            j = nxt[j]
-        nxt[j] = row
-
-
-@njit(cache=True, inline="always")
 def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
     """A row just created: Q values q_init * U[0, 1) (one draw per action), no visits."""
     for b in range(q.shape[1]):
@@ -225,7 +204,7 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
     @njit(cache=True)
     def turns(n, world_, wp, geo, lp, policy,
               kind_, count, q, visits, lo, inv_w, nlat, keys, table, sites, origin, stage,
-              glo, gh, ginv, gdims, gstride, head, nxt, cstart, cand, params,
+              glo, gh, ginv, gdims, gstride, cstart, cand, fill, params,
               rng, pos, clock, counts, tr_obs, tr_next, tr_act, tr_event, tr_row):
         # a constant for Model II and a fixed_dim loop: the loops over dimensions are unrolled
         dim = 2 if world == WORLD_BUGPOS else (fixed_dim if fixed_dim > 0 else lo.shape[0])
@@ -240,12 +219,14 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         record = tr_act.shape[0] > 0
         growing = kind == KIND_QBLOCK or kind == KIND_RADIUS
         r_sq, q_init = params[0], params[1]
+        # VQE with radius: lists hold the sites within r_list of a bucket; one new site joins
+        # at most `touch` of them
+        r_list = math.sqrt(r_sq) * LIST_SLACK
+        touch = int(params[2]) if kind == KIND_RADIUS else 0
+        n_buckets = fill.shape[0] - 1
         n_div = nlat[0]
         x = np.empty(dim)
         coord = np.empty(dim, dtype=np.int64)
-        off = np.empty(dim, dtype=np.int64)
-        acc = np.empty(dim, dtype=np.int64)
-        partial = np.empty(dim + 1)
         weights = np.empty(n_actions)
         centres = np.empty_like(geo)
         moving = world == WORLD_BAITVIEW and wp[W_MOVING] != 0.0
@@ -284,6 +265,9 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     if c_next > q.shape[0] or (kind == KIND_QBLOCK
                                                and 2 * c_next > table.shape[0]):
                         break
+                    if kind == KIND_RADIUS and (cstart[n_buckets] + list_room(
+                            fill[n_buckets], touch) > cand.shape[0]):
+                        break
                 if row >= 0:  # else: the current state's row is not known yet
                     if done >= n:
                         break
@@ -291,6 +275,9 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         for d in range(dim):
                             tr_obs[done, d] = x[d]
                     # ---- action selection (thesis 2.5): epsilon-greedy, ties -> lowest action
+                    # (rows, cells and list slots index as unsigned: no negative-index
+                    # wraparound code, 3-8 % of a turn)
+                    urow = np.uint64(row)
                     u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
                     a = 0
                     if policy == POLICY_EGREEDY:
@@ -298,9 +285,9 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                             u, s0, s1, s2, s3 = step(s0, s1, s2, s3)
                             a = min(int(u * n_actions), n_actions - 1)
                         else:
-                            best_q = q[row, 0]
+                            best_q = q[urow, 0]
                             for b in range(1, n_actions):
-                                v = q[row, b]
+                                v = q[urow, b]
                                 if v > best_q:
                                     best_q = v
                                     a = b
@@ -416,66 +403,44 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                 for d in range(dim):
                     cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
                 best = np.inf
-                for m in range(cstart[cell], cstart[cell + 1]):
-                    j = cand[m]
+                ucell = np.uint64(cell)
+                first, end = np.uint64(cstart[ucell]), np.uint64(cstart[ucell + np.uint64(1)])
+                for m in range(first, end):
+                    j = np.uint64(cand[m])
                     dist = 0.0
                     for d in range(dim):
                         diff = x[d] - sites[j, d]
                         dist += diff * diff
                     if dist < best:
                         best = dist
-                        nrow = j
+                        nrow = np.int64(j)
             else:
-                # VQE with radius: the nearest site within radius, else a new site at x. Only
-                # sites within radius decide, and buckets are wider than the radius, so x's
-                # bucket and its neighbours at offset -1 / +1 per dimension hold them all:
-                # searched own bucket first (offsets 0, -1, +1 per dimension, an odometer over
-                # the dimensions), skipping a bucket whose box lies farther from x than the
-                # best distance so far (at first the radius).
+                # VQE with radius (thesis 4.3): the nearest site within the radius, else a new
+                # site at x (ties -> lowest index). x's bucket lists every site within the
+                # radius of it, in increasing index order (vqe.kernels.index).
+                cell = 0
                 for d in range(dim):
-                    coord[d] = bucket_coord(x[d], glo[d], ginv[d], gdims[d])
+                    cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
                 best = r_sq
-                level = 0
-                off[0] = -1
-                partial[0] = 0.0
-                while level >= 0:
-                    off[level] += 1
-                    if off[level] > 2:
-                        level -= 1
-                        continue
-                    o = -1 if off[level] == 1 else (1 if off[level] == 2 else 0)
-                    c = coord[level] + o
-                    if c < 0 or c >= gdims[level]:
-                        continue
-                    gap = 0.0
-                    if o < 0:
-                        gap = max(0.0, x[level] - (glo[level] + (c + 1) * gh[level]))
-                    elif o > 0:
-                        gap = max(0.0, (glo[level] + c * gh[level]) - x[level])
-                    p = partial[level] + gap * gap
-                    if p > best:
-                        continue
-                    cell = c * gstride[level] + (acc[level - 1] if level > 0 else 0)
-                    if level < dim - 1:
-                        acc[level] = cell
-                        partial[level + 1] = p
-                        level += 1
-                        off[level] = -1
-                        continue
-                    j = head[cell]
-                    while j >= 0:
-                        dist = 0.0
-                        for d in range(dim):
-                            diff = x[d] - sites[j, d]
-                            dist += diff * diff
-                        if dist < best or (dist == best and (nrow < 0 or j < nrow)):
-                            best = dist
-                            nrow = j
-                        j = nxt[j]
+                ucell = np.uint64(cell)
+                start = np.uint64(cstart[ucell])
+                for m in range(start, start + np.uint64(fill[ucell])):
+                    j = np.uint64(cand[m])
+                    dist = 0.0
+                    for d in range(dim):
+                        diff = x[d] - sites[j, d]
+                        dist += diff * diff
+                    if dist < best or (dist == best and nrow < 0):
+                        best = dist
+                        nrow = np.int64(j)
                 if nrow < 0:
                     nrow = count[0]
-                    _radius_insert(x, dim, nrow, sites, origin, stage, glo, ginv, gdims,
-                                   gstride, head, nxt)
+                    for d in range(dim):
+                        sites[nrow, d] = x[d]
+                    origin[nrow] = ORIGIN_RADIUS
+                    stage[nrow] = 0
+                    radius_insert(x, nrow, r_list, glo, gh, ginv, gdims, gstride, fill, cstart,
+                                  cand)
                     created = True
             if created:
                 s0, s1, s2, s3 = _new_row_values(nrow, q, visits, count, q_init,
@@ -486,12 +451,13 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                 moved = False
                 target = reward
                 if not (terminal and event == EVENT_REWARD):
-                    top = q[nrow, 0]
+                    unrow = np.uint64(nrow)
+                    top = q[unrow, 0]
                     for b in range(1, n_actions):
-                        top = max(top, q[nrow, b])
+                        top = max(top, q[unrow, b])
                     target += gamma * top
-                q[row, a] += alpha * (target - q[row, a])
-                visits[row] += 1
+                q[urow, a] += alpha * (target - q[urow, a])
+                visits[urow] += 1
                 if record:
                     for d in range(dim):
                         tr_next[done, d] = x[d]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from vqe.config import ConfigError
+from vqe.kernels.index import LIST_SLACK, compact_lists, list_room
 from vqe.kernels.stores import (
     KIND_LATTICE,
     KIND_QBLOCK,
@@ -76,20 +77,30 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
 
 def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,
                  capacity: int = 1024, max_buckets: int = MAX_BUCKETS,
-                 bucket_factor: float = 3.0) -> StoreArrays:
-    """VQE with radius: starts empty. Buckets are bucket_factor x radius wide (>= radius, so one
-    ring of buckets decides; 3 measured fastest in 4-D, against 1, 1.5, 2, 4, 6, 8)."""
+                 bucket_factor: float = 1.0) -> StoreArrays:
+    """VQE with radius: starts empty. Buckets are about bucket_factor x radius wide; each lists
+    the sites within the radius of it (``vqe.kernels.index``). In the 4-D bait world at r =
+    0.045 (7,000 sites), 1.0 measured fastest: 2.15-2.26 M turns/s, against 2.13-2.31 for 0.8
+    (with 1.7 x the list slots), 1.88-2.0 for 1.5 and 1.8 for 2.0. Above GRID_MAX_DIM
+    dimensions, one bucket."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     dim = lo.shape[0]
-    g = grid_spec(lo, hi, bucket_factor * radius * (1.0 + 1e-6), max_buckets)
+    # above GRID_MAX_DIM dimensions one bucket (a scan), like a fixed set: a grid's buckets,
+    # and the lists each site joins, explode with the dimension
+    cell = bucket_factor * radius if dim <= GRID_MAX_DIM else np.inf
+    g = grid_spec(lo, hi, cell, max_buckets)
+    # most lists one site joins: the buckets an interval of 2 r_list overlaps, per dimension
+    r_list = radius * LIST_SLACK
+    touch = int(np.prod(np.minimum(g.gdims, np.floor(2 * r_list * g.ginv) + 2)))
+    fill = np.zeros(g.n_buckets + 1, dtype=np.int64)
     a = empty_fields(dim, n_actions)
     a.update(q=np.zeros((capacity, n_actions)), visits=np.zeros(capacity, dtype=np.int64),
              sites=np.zeros((capacity, dim)), origin=np.zeros(capacity, dtype=np.int8),
              stage=np.zeros(capacity, dtype=np.int16), glo=g.glo, gh=g.gh, ginv=g.ginv,
-             gdims=g.gdims, gstride=g.gstride, head=np.full(g.n_buckets, -1, dtype=np.int64),
-             nxt=np.full(capacity, -1, dtype=np.int64),
-             params=np.array([radius * radius, q_init]))
+             gdims=g.gdims, gstride=g.gstride, cstart=np.zeros(g.n_buckets + 1, dtype=np.int64),
+             cand=np.zeros(max(16 * capacity, 2 * list_room(0, touch)), dtype=np.int64),
+             fill=fill, params=np.array([radius * radius, q_init, touch]))
     return StoreArrays(kind=KIND_RADIUS, **a)
 
 
@@ -99,9 +110,26 @@ def _resized(arr: np.ndarray, rows: int, fill=0) -> np.ndarray:
     return out
 
 
+def _compacted_lists(st: StoreArrays) -> dict:
+    """A radius store's lists without unused slots, in an array at least as long as before
+    and at least twice what they use with the room of one more turn (so it doubles
+    geometrically)."""
+    cstart = np.empty_like(st.cstart)
+    cand = np.zeros(st.cand.shape[0], dtype=np.int64)
+    compact_lists(st.fill, st.cstart, st.cand, cstart, cand)
+    need = int(cstart[-1]) + int(list_room(st.fill[-1], int(st.params[2])))
+    if 2 * need > cand.shape[0]:
+        cand = _resized(cand, 2 * need)
+    return dict(cstart=cstart, cand=cand, fill=st.fill.copy())
+
+
 def grow(st: StoreArrays) -> StoreArrays:
-    """Double the capacity of a growing store (Q-Block, radius), rebuilding its index."""
-    cap = 2 * max(st.q.shape[0], 1)
+    """Give a growing store (Q-Block, radius) room for the next turn: its rows double when
+    fewer than two are free (a turn creates at most two), its index is rebuilt (Q-Block's
+    table) or compacted (the radius lists)."""
+    cap = st.q.shape[0]
+    if int(st.count[0]) + 2 > cap:
+        cap = 2 * max(cap, 1)
     fields = st._asdict()
     fields.update(q=_resized(st.q, cap), visits=_resized(st.visits, cap))
     if st.kind == KIND_QBLOCK:
@@ -109,7 +137,7 @@ def grow(st: StoreArrays) -> StoreArrays:
         rehash(fields["table"], fields["keys"], int(st.count[0]))
     else:
         fields.update(sites=_resized(st.sites, cap), origin=_resized(st.origin, cap),
-                      stage=_resized(st.stage, cap), nxt=_resized(st.nxt, cap, -1))
+                      stage=_resized(st.stage, cap), **_compacted_lists(st))
     return StoreArrays(**fields)
 
 

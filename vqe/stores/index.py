@@ -1,9 +1,9 @@
 """The project's spatial index: a dense uniform grid of buckets for exact nearest-site search.
 
 Buckets tile a box that holds every site; the kernels (``vqe.kernels.index``) keep per bucket
-either the candidate sites that can be nearest to a point of it (fixed site sets) or a linked
-list of its sites (growing sets). Exact, with ties going to the lowest site index, like brute
-force (``brute_nearest``), its reference.
+either the candidate sites that can be nearest to a point of it (fixed site sets) or the sites
+within the radius of it (VQE with radius, a growing set). Exact, with ties going to the lowest
+site index, like brute force (``brute_nearest``), its reference.
 
 A fixed set gets about four buckets per site in up to GRID_MAX_DIM dimensions, so a query scans
 one to three candidates; above that a single bucket (a scan of every site) is used, since a
