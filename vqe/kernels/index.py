@@ -60,11 +60,14 @@ def list_append(b, j, fill, cstart, cand):
     f = fill[b]
     if f == segment_slots(f):
         new = cstart[n_buckets]
+        end = new + (MIN_SEGMENT if f == 0 else 2 * f)
+        if end > cand.shape[0]:  # list_room's bound failed: never write past the array
+            raise RuntimeError("radius lists: no room left in cand")
         old = cstart[b]
         for k in range(f):
             cand[new + k] = cand[old + k]
         cstart[b] = new
-        cstart[n_buckets] = new + (MIN_SEGMENT if f == 0 else 2 * f)
+        cstart[n_buckets] = end
     cand[cstart[b] + f] = j
     fill[b] = f + 1
     if f + 1 > fill[n_buckets]:

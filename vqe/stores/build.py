@@ -91,8 +91,9 @@ def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,
     cell = bucket_factor * radius if dim <= GRID_MAX_DIM else np.inf
     g = grid_spec(lo, hi, cell, max_buckets)
     # most lists one site joins: the buckets an interval of 2 r_list overlaps, per dimension
+    # (floor(2 r_list / width) + 2, and 1 more in case rounding puts an end across a boundary)
     r_list = radius * LIST_SLACK
-    touch = int(np.prod(np.minimum(g.gdims, np.floor(2 * r_list * g.ginv) + 2)))
+    touch = int(np.prod(np.minimum(g.gdims, np.floor(2 * r_list * g.ginv) + 3)))
     fill = np.zeros(g.n_buckets + 1, dtype=np.int64)
     a = empty_fields(dim, n_actions)
     a.update(q=np.zeros((capacity, n_actions)), visits=np.zeros(capacity, dtype=np.int64),
