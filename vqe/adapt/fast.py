@@ -86,68 +86,111 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
     the end of a batch in which a group passed the threshold (that batch's points are off
     the queue), else 0.
 
-    Runs of the chunk are kept as their first turn's index (``rs``), read from the trace when
-    their path ends; the runs carried from earlier chunks (``p_*``: npath closed, then the
-    open one) are copies, and so are, at the chunk's end, the runs of the path still open."""
-    dim = obs.shape[1]
+    Four passes, each a loop of its own (so that each keeps its few values in registers): the
+    chunk's runs and rewards (:func:`_runs`), the STVs of the paths that ended in the chunk
+    (:func:`_path_stvs`), the runs of the path still open (:func:`_carry`) and the votes
+    (:func:`_vote`). Runs of the chunk are kept as their first turn's index (``rs``); the runs
+    carried from earlier chunks (``p_*``: npath closed, then the open one) are copies."""
     t_all = act.shape[0]
-    npath, has_open, nout = state[S_NPATH], state[S_OPEN], state[S_QUEUED]
-    scope_final, use_filter, point = mode[M_FINAL], mode[M_FILTER], mode[M_POINT]
-    top = mode[M_TEMP_N] - 1.0
+    npath, has_open = state[S_NPATH], state[S_OPEN]
     ncar = npath + has_open  # carried runs of the open path
-    car_open = has_open == 1  # the last carried run goes on in this chunk
-    is_open = has_open == 1
-    cur = p_act[npath] if has_open == 1 else -1
     rs = np.empty(t_all + 1, np.int64)
-    sx, ex = np.empty(dim), np.empty(dim)
-    n_sites = sites.shape[0]
+    rw = np.empty(t_all, np.int64)
+    nr, nw = _runs(act, event, p_act[npath] if has_open == 1 else -1, has_open, rs, rw)
+    if has_open == 1 and rs[0] > 0:  # the carried run's last turn here: before the chunk's
+        for d in range(obs.shape[1]):  # first run (or the sentinel rs[nr] = t_all)
+            p_end[npath, d] = nobs[rs[0] - 1, d]
+    state[S_QUEUED] = _path_stvs(obs, nobs, act, row, rs, rw, nw, ncar, p_start, p_end, p_act,
+                                 p_row, mode, low, width, sites, recip, out_pts, out_act,
+                                 state[S_QUEUED])
+    if (has_open == 1) if t_all == 0 else (event[t_all - 1] != EVENT_REWARD):
+        # the open path's runs of this chunk join its carried ones (all of them when no path
+        # ended here)
+        first, base = (rw[nw - 1], 0) if nw > 0 else (0, ncar)
+        _carry(obs, nobs, act, row, rs, first, nr, base, p_start, p_end, p_act, p_row)
+        state[S_NPATH], state[S_OPEN] = base + nr - first - 1, 1
+    else:
+        state[S_NPATH], state[S_OPEN] = 0, 0
+    if mode[M_VOTE] == 0:
+        return 0
+    return _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, crossed,
+                 tmp, recip)
+
+
+@njit(cache=True)
+def _runs(act, event, cur, has_open, rs, rw):
+    """The runs and rewards of one chunk: rs[:nr] the first turn of each run that starts in
+    it, rs[nr] = the chunk's length (so run q ends at turn rs[q + 1] - 1); rw[w] the runs
+    started up to the w-th reward of the chunk (the path it ends: the runs before, with the
+    carried ones for w = 0). cur: the carried open run's action (has_open 1), else -1; a run
+    starts where the action changes, after a reward, or at the start when none is open.
+    Returns (nr, nw)."""
+    ended = has_open == 0
     nr = 0
-    for i in range(t_all):
+    nw = 0
+    for i in range(act.shape[0]):
         a = act[i]
-        # a run starts here when none is open or the action changed; written without a
-        # branch (actions change at random): rs[nr] is scratch until nr moves past it
-        new_run = (a != cur) | (not is_open)
-        if car_open and new_run:  # the carried run ended with the previous turn
-            if i > 0:
-                for d in range(dim):
-                    p_end[npath, d] = nobs[i - 1, d]
-            car_open = False
-        rs[nr] = i
-        nr += np.int64(new_run)
+        rs[nr] = i  # scratch until nr moves past it (no branch: actions change at random)
+        nr += np.int64((a != cur) | ended)
         cur = a
-        is_open = True
-        if event[i] != EVENT_REWARD:
-            continue
-        # the open run entered the reward area: every run of its path is an STV, in order
-        if nr == 0:  # the final run is the carried one
-            for d in range(dim):
-                p_end[npath, d] = nobs[i, d]
-            car_open = False
-        rs[nr] = i + 1
-        # scope "final": the last run only
-        for k in range(max(ncar + nr - 1, 0) if scope_final == 1 else 0, ncar + nr):
+        ended = event[i] == EVENT_REWARD
+        if ended:
+            rw[nw] = nr
+            nw += 1
+    rs[nr] = act.shape[0]
+    return nr, nw
+
+
+@njit(cache=True)
+def _path_stvs(obs, nobs, act, row, rs, rw, nw, ncar, p_start, p_end, p_act, p_row, mode, low,
+               width, sites, recip, out_pts, out_act, nout):
+    """Queue the accepted STVs of the nw paths that ended in the chunk (see :func:`_runs`):
+    every run of each path (scope "path") or its last (scope "final"), in order, the first
+    path's carried runs (ncar of them, ``p_*``) first. Returns the queue's new length."""
+    dim = obs.shape[1]
+    scope_final, use_filter, point = mode[M_FINAL], mode[M_FILTER], mode[M_POINT]
+    filt = use_filter == 1 and sites.shape[0] > 0
+    top = mode[M_TEMP_N] - 1.0
+    n_sites = sites.shape[0]
+    # in locals: read from their arrays, they would be reloaded after every store to the queue
+    low0, w0, rc0 = low[0], width[0], recip[0]
+    low1, w1, rc1 = (low[1], width[1], recip[1]) if dim > 1 else (0.0, 1.0, 1.0)
+    sx, ex = np.empty(dim), np.empty(dim)
+    first = 0
+    for w in range(nw):
+        nc = ncar if w == 0 else 0  # carried runs of this path
+        n_k = nc + rw[w] - first
+        for k in range(n_k - 1 if scope_final == 1 else 0, n_k):
             # the run's start, end, action and first row: a carried copy or the trace
             if dim == 2:  # the models' case, written out (0.0 + a + b == a + b)
-                if k < ncar:
+                if k < nc:
                     x0, x1, e0, e1 = p_start[k, 0], p_start[k, 1], p_end[k, 0], p_end[k, 1]
                     a, r = p_act[k], p_row[k]
                 else:
-                    i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
+                    i_s = rs[first + k - nc]
+                    i_e = rs[first + k - nc + 1] - 1
                     x0, x1, e0, e1 = obs[i_s, 0], obs[i_s, 1], nobs[i_e, 0], nobs[i_e, 1]
                     a, r = act[i_s], row[i_s]
-                if use_filter == 1 and n_sites > 0:
-                    c = min(max(_floor_div(x0 - low[0], width[0], recip[0]), 0.0), top)
-                    d0 = x0 - (low[0] + (c + 0.5) * width[0])
-                    c = min(max(_floor_div(x1 - low[1], width[1], recip[1]), 0.0), top)
-                    d1 = x1 - (low[1] + (c + 0.5) * width[1])
+                if filt:
+                    c = min(max(_floor_div(x0 - low0, w0, rc0), 0.0), top)
+                    d0 = x0 - (low0 + (c + 0.5) * w0)
+                    c = min(max(_floor_div(x1 - low1, w1, rc1), 0.0), top)
+                    d1 = x1 - (low1 + (c + 0.5) * w1)
                     t2 = d0 * d0 + d1 * d1
                     v2 = np.inf
-                    for j in range(r if r >= 0 else 0, r + 1 if r >= 0 else n_sites):
-                        d0 = x0 - sites[j, 0]
-                        d1 = x1 - sites[j, 1]
+                    if r >= 0:
+                        d0 = x0 - sites[r, 0]
+                        d1 = x1 - sites[r, 1]
                         s2 = d0 * d0 + d1 * d1
                         if s2 < v2:
                             v2 = s2
+                    else:  # the run's first row was removed since: nearest VQE by a scan
+                        for j in range(n_sites):
+                            d0 = x0 - sites[j, 0]
+                            d1 = x1 - sites[j, 1]
+                            s2 = d0 * d0 + d1 * d1
+                            if s2 < v2:
+                                v2 = s2
                     if not _sqrt_less(t2, v2):
                         continue  # a "VQE to VQE" STV
                 if point == 0:
@@ -163,18 +206,19 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                 nout += 1
                 continue
             # (copied, not aliased: assigning arrays to a variable costs reference counts)
-            if k < ncar:
+            if k < nc:
                 for d in range(dim):
                     sx[d] = p_start[k, d]
                     ex[d] = p_end[k, d]
                 a, r = p_act[k], p_row[k]
             else:
-                i_s, i_e = rs[k - ncar], rs[k - ncar + 1] - 1
+                i_s = rs[first + k - nc]
+                i_e = rs[first + k - nc + 1] - 1
                 for d in range(dim):
                     sx[d] = obs[i_s, d]
                     ex[d] = nobs[i_e, d]
                 a, r = act[i_s], row[i_s]
-            if use_filter == 1 and n_sites > 0:
+            if filt:
                 t2 = 0.0
                 for d in range(dim):
                     c = _floor_div(sx[d] - low[d], width[d], recip[d])
@@ -206,40 +250,45 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                     out_pts[nout, d] = ex[d]
             out_act[nout] = a
             nout += 1
-        ncar = 0
-        nr = 0
-        npath = 0
-        is_open = False
-    # carry the open path's runs of this chunk
-    if car_open and t_all > 0:  # the carried run went on through the chunk
-        for d in range(dim):
-            p_end[npath, d] = nobs[t_all - 1, d]
-    rs[nr] = t_all
-    for k in range(nr):
-        s0 = rs[k]
-        m = ncar + k
-        for d in range(dim):
-            p_start[m, d] = obs[s0, d]
-            p_end[m, d] = nobs[rs[k + 1] - 1, d]
+        first = rw[w]
+    return nout
+
+
+@njit(cache=True)
+def _carry(obs, nobs, act, row, rs, first, nr, base, p_start, p_end, p_act, p_row):
+    """Copy the chunk's runs first..nr-1 (see :func:`_runs`) to the carried runs from row
+    ``base`` on: start, end, action, first row."""
+    for q in range(first, nr):
+        s0, e0 = rs[q], rs[q + 1] - 1
+        m = base + q - first
+        if obs.shape[1] == 2:
+            p_start[m, 0] = obs[s0, 0]
+            p_start[m, 1] = obs[s0, 1]
+            p_end[m, 0] = nobs[e0, 0]
+            p_end[m, 1] = nobs[e0, 1]
+        else:
+            for d in range(obs.shape[1]):
+                p_start[m, d] = obs[s0, d]
+                p_end[m, d] = nobs[e0, d]
         p_act[m] = act[s0]
         p_row[m] = row[s0]
-    if is_open:
-        npath = ncar + nr - 1
-        has_open = 1
-    else:
-        npath = 0
-        has_open = 0
-    state[S_NPATH], state[S_OPEN], state[S_QUEUED] = npath, has_open, nout
-    if mode[M_VOTE] == 0:
-        return 0
-    # block votes of the queued points, in order (BlockVotes.add batch by batch): counts and
-    # crossings as they come; at a batch's end its coordinate sums, taken in vote order apart
-    # (like the twin's bincount), are added to the groups'
+
+
+@njit(cache=True)
+def _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, crossed, tmp,
+          recip):
+    """Block votes of the queued points, in order (BlockVotes.add batch by batch): counts and
+    crossings as they come; at a batch's end its coordinate sums, taken in vote order apart
+    (like the twin's bincount), are added to the groups'. Returns 1 when it stopped at the end
+    of a batch in which a group passed the threshold, else 0."""
+    dim = out_pts.shape[1]
+    nout = state[S_QUEUED]
     batch, need, blocks, n_actions = mode[M_BATCH], mode[M_NEED], mode[M_BLOCKS], mode[M_ACTIONS]
     voted, serial, n_cross = state[S_VOTED], state[S_SERIAL], state[S_CROSSED]
     stop = 0
-    ext0 = bhigh[0] - blow[0]
-    ext1 = bhigh[1] - blow[1] if dim > 1 else 1.0
+    lo0, ext0, sc0 = blow[0], bhigh[0] - blow[0], recip[dim]  # in locals, as in _path_stvs
+    lo1, ext1, sc1 = (blow[1], bhigh[1] - blow[1], recip[dim + 1]) if dim > 1 else (0.0, 1.0,
+                                                                                   0.0)
     # the current batch is out_pts[base:base + batch]; complete batches leave the queue by a
     # single shift at the end (not one shift of the whole queue per batch: a long path ends
     # in thousands of STVs at once)
@@ -247,10 +296,13 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
     while base + voted < nout:
         v = base + voted
         if dim == 2:  # the models' case, written out
-            c = int(_floor_block(out_pts[v, 0] - blow[0], ext0, blocks, recip[2]))
+            x0, x1 = out_pts[v, 0], out_pts[v, 1]
+            c = int(_floor_block(x0 - lo0, ext0, blocks, sc0))
             flat = min(max(c, 0), blocks - 1)
-            c = int(_floor_block(out_pts[v, 1] - blow[1], ext1, blocks, recip[3]))
-            flat = flat * blocks + min(max(c, 0), blocks - 1)
+            c = int(_floor_block(x1 - lo1, ext1, blocks, sc1))
+            g = (flat * blocks + min(max(c, 0), blocks - 1)) * n_actions + out_act[v]
+            tmp[g, 0] += x0  # the batch's own sums, in vote order
+            tmp[g, 1] += x1
         else:
             flat = 0
             for d in range(dim):
@@ -258,10 +310,10 @@ def _pipe(obs, nobs, act, event, row, p_start, p_end, p_act, p_row, state, mode,
                                      recip[dim + d]))
                 c = min(max(c, 0), blocks - 1)
                 flat = flat * blocks + c
-        g = flat * n_actions + out_act[v]
+            g = flat * n_actions + out_act[v]
+            for d in range(dim):
+                tmp[g, d] += out_pts[v, d]
         out_grp[v] = g
-        for d in range(dim):  # the batch's own sums, in vote order
-            tmp[g, d] += out_pts[v, d]
         count[g] += 1
         if count[g] == need:
             crossed[g] = serial

@@ -148,7 +148,9 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
     sum(max(blo - s, s - bhi, 0) ** 2) <= bound, bound = sum(max(|s_c - blo|, |s_c - bhi|) ** 2)
     * (1 + 1e-9) + 1e-300, in increasing order. Sites are swept in order of their first
     coordinate outward from the bucket's range, until that coordinate's squared gap alone (a
-    lower bound of the sum) exceeds the bound."""
+    lower bound of the sum) exceeds the bound. One sweep fills the lists into a buffer with
+    room for every (bucket, site) pair (at most SCAN_MAX_PAIRS, allocated but touched only as
+    far as the lists go); a count-then-fill pair of sweeps took twice as long."""
     n, dim = sites.shape
     nb = nearest.shape[0]
     order = np.argsort(sites[:, 0], kind="mergesort")
@@ -164,43 +166,39 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
             t = max(abs(sites[j, d] - blo[d]), abs(sites[j, d] - bhi[d]))
             u += t * t
         bound[b] = u * (1.0 + 1e-9) + 1e-300
-    cand = np.empty(0, np.int64)
-    for sweep in range(2):  # count, then fill
-        m = 0
-        for b in range(nb):
-            _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
-            start = np.searchsorted(xs, blo[0])
-            m0 = m
-            ub, blo0, bhi0 = bound[b], blo[0], bhi[0]
-            blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
-            for side in range(2):
-                r = start if side == 0 else start - 1
-                while 0 <= r < n:
-                    i = order[r]
-                    t = max(max(blo0 - sites[i, 0], sites[i, 0] - bhi0), 0.0)
-                    s = t * t
-                    if s > ub:
-                        break
-                    if dim == 2:  # the models' case, written out
-                        t = max(max(blo1 - sites[i, 1], sites[i, 1] - bhi1), 0.0)
+    cand = np.empty(nb * n, np.int64)  # room for every pair (untouched beyond the lists)
+    m = 0
+    for b in range(nb):
+        _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
+        start = np.searchsorted(xs, blo[0])
+        m0 = m
+        ub, blo0, bhi0 = bound[b], blo[0], bhi[0]
+        blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
+        for side in range(2):
+            r = start if side == 0 else start - 1
+            while 0 <= r < n:
+                i = order[r]
+                t = max(max(blo0 - sites[i, 0], sites[i, 0] - bhi0), 0.0)
+                s = t * t
+                if s > ub:
+                    break
+                if dim == 2:  # the models' case, written out
+                    t = max(max(blo1 - sites[i, 1], sites[i, 1] - bhi1), 0.0)
+                    s += t * t
+                else:
+                    for d in range(1, dim):
+                        t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
                         s += t * t
-                    else:
-                        for d in range(1, dim):
-                            t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
-                            s += t * t
-                    if s <= ub:
-                        if sweep == 1:  # insertion: the bucket's list in increasing order
-                            k = m
-                            while k > m0 and cand[k - 1] > i:
-                                cand[k] = cand[k - 1]
-                                k -= 1
-                            cand[k] = i
-                        m += 1
-                    r = r + 1 if side == 0 else r - 1
-            cstart[b + 1] = m
-        if sweep == 0:
-            cand = np.empty(m, np.int64)
-    return cstart, cand
+                if s <= ub:
+                    k = m  # insertion: the bucket's list in increasing order
+                    while k > m0 and cand[k - 1] > i:
+                        cand[k] = cand[k - 1]
+                        k -= 1
+                    cand[k] = i
+                    m += 1
+                r = r + 1 if side == 0 else r - 1
+        cstart[b + 1] = m
+    return cstart, cand[:m].copy()
 
 
 def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
