@@ -86,8 +86,7 @@ def radius_lists_reference(sites, st, r_list):
     """Each bucket's list by definition: the sites whose distance to the bucket's box (edge
     buckets open outward) is at most r_list, in increasing index order."""
     lists = {}
-    dims = [range(int(g)) for g in st.gdims]
-    for cell_coord in np.ndindex(*[len(d) for d in dims]):
+    for cell_coord in np.ndindex(*st.gdims):
         c = np.array(cell_coord)
         low = np.where(c > 0, st.glo + c * st.gh, -np.inf)
         high = np.where(c < st.gdims - 1, st.glo + (c + 1) * st.gh, np.inf)
