@@ -82,6 +82,30 @@ def test_compiled_candidate_lists_equal_the_k_d_tree_build():
     assert tied > 0  # the tree's tie-breaking was exercised
 
 
+
+def test_candidate_lists_drop_sites_the_centre_site_dominates():
+    """A hand-worked 1-D grid of four buckets on [0, 1]: a site within the distance bound is
+    dropped when the site nearest the bucket's centre is nearer on the whole bucket, kept when
+    the two tie anywhere in it (a lattice's buckets end on its cells' edges)."""
+    from vqe.stores.index import candidate_lists, candidate_lists_reference, grid_spec
+
+    g = grid_spec(np.zeros(1), np.ones(1), 0.25)
+    assert list(g.gdims) == [4]
+    # bucket 1, [0.25, 0.5]: site 0 (0.05) is within the bound (mindist 0.2 = maxdist of site
+    # 1 at 0.3) but site 1 is nearer on all of it (their midpoint is 0.175): only [1] is kept
+    sites = np.array([[0.05], [0.3], [0.9]])
+    for build in (candidate_lists, candidate_lists_reference):
+        cstart, cand = build(sites, g)
+        assert cstart.tolist() == [0, 2, 3, 5, 6]
+        assert cand.tolist() == [0, 1, 1, 1, 2, 2]
+    # midpoint 0.25 on the edge of buckets 0 and 1: the sites tie there, both stay in both
+    tie = np.array([[0.125], [0.375]])
+    for build in (candidate_lists, candidate_lists_reference):
+        cstart, cand = build(tie, g)
+        assert cstart.tolist() == [0, 2, 4, 5, 6]
+        assert cand.tolist() == [0, 1, 0, 1, 1, 1]
+
+
 def radius_lists_reference(sites, st, r_list):
     """Each bucket's list by definition: the sites whose distance to the bucket's box (edge
     buckets open outward) is at most r_list, in increasing index order."""

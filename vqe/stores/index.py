@@ -6,7 +6,7 @@ within the radius of it (VQE with radius, a growing set). Exact, with ties going
 site index, like brute force (``brute_nearest``), its reference.
 
 A fixed set gets about four buckets per site in up to GRID_MAX_DIM dimensions, so a query scans
-one to three candidates; above that a single bucket (a scan of every site) is used, since a
+one to four candidates; above that a single bucket (a scan of every site) is used, since a
 grid's bucket count or candidate lists explode with the dimension (the curse of
 dimensionality, thesis 2.7, 3.3). The number of buckets is capped at ``max_buckets``.
 """
@@ -25,6 +25,9 @@ GRID_MAX_DIM = 4
 # (small sets: the adaptive stores rebuild their grid at every stage), else with a k-d tree
 SCAN_MAX_PAIRS = 1 << 22
 _TIE = 1e-12  # relative gap below which two sites count as tied for a bucket centre
+# a site is dropped from a bucket's list when the site nearest the bucket's centre is nearer to
+# every point of the bucket by this much relative to their squared distances (rounding: ~1e-16)
+_DOMINANCE = 1e-9
 
 
 @dataclass
@@ -142,11 +145,30 @@ def _scan_nearest(sites, glo, gh, gdims, gstride, tie):
     return out
 
 
+@njit(cache=True, inline="always")
+def _dominated(sites, i, c, blo, bhi, c_far):
+    """Site c is nearer than site i to every point of the box [blo, bhi], by a margin of
+    _DOMINANCE times the sum of their largest squared distances to the box (c_far: site c's),
+    so that site i is never the nearest there, nor tied. |x - c|^2 - |x - i|^2 is linear in x;
+    its largest value over the box, at the corner x_d = bhi_d where i_d >= c_d, else blo_d, is
+    sum((i_d - c_d) * (2 x_d - i_d - c_d)), in increasing d."""
+    gap = 0.0
+    far = 0.0
+    for d in range(blo.shape[0]):
+        w = sites[i, d] - sites[c, d]
+        x = bhi[d] if w >= 0.0 else blo[d]
+        gap += w * (2.0 * x - sites[i, d] - sites[c, d])
+        t = max(abs(sites[i, d] - blo[d]), abs(sites[i, d] - bhi[d]))
+        far += t * t
+    return gap + _DOMINANCE * (far + c_far) < 0.0
+
+
 @njit(cache=True)
 def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
-    """The reference's lists given each bucket's nearest site: every site s with
+    """The reference's lists given each bucket's nearest site s_c: every site s with
     sum(max(blo - s, s - bhi, 0) ** 2) <= bound, bound = sum(max(|s_c - blo|, |s_c - bhi|) ** 2)
-    * (1 + 1e-9) + 1e-300, in increasing order. Sites are swept in order of their first
+    * (1 + 1e-9) + 1e-300, that s_c does not dominate (:func:`_dominated`), in increasing
+    order. Sites are swept in order of their first
     coordinate outward from the bucket's range, until that coordinate's squared gap alone (a
     lower bound of the sum) exceeds the bound. One sweep fills the lists into a buffer with
     room for every (bucket, site) pair (at most SCAN_MAX_PAIRS, allocated but touched only as
@@ -158,6 +180,7 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
     blo, bhi = np.empty(dim), np.empty(dim)
     cstart = np.zeros(nb + 1, np.int64)
     bound = np.empty(nb)
+    c_far = np.empty(nb)
     for b in range(nb):
         _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
         j = nearest[b]
@@ -165,6 +188,7 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
         for d in range(dim):
             t = max(abs(sites[j, d] - blo[d]), abs(sites[j, d] - bhi[d]))
             u += t * t
+        c_far[b] = u
         bound[b] = u * (1.0 + 1e-9) + 1e-300
     cand = np.empty(nb * n, np.int64)  # room for every pair (untouched beyond the lists)
     m = 0
@@ -172,6 +196,7 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
         _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
         start = np.searchsorted(xs, blo[0])
         m0 = m
+        c, cf = nearest[b], c_far[b]
         ub, blo0, bhi0 = bound[b], blo[0], bhi[0]
         blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
         for side in range(2):
@@ -189,7 +214,7 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
                     for d in range(1, dim):
                         t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
                         s += t * t
-                if s <= ub:
+                if s <= ub and not _dominated(sites, i, c, blo, bhi, cf):
                     k = m  # insertion: the bucket's list in increasing order
                     while k > m0 and cand[k - 1] > i:
                         cand[k] = cand[k - 1]
@@ -205,10 +230,14 @@ def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 
     """CSR candidate lists (cstart, cand) of every bucket of the grid g.
 
     A bucket B keeps, in increasing index order, every site s with mindist(B, s) <= U, where
-    U = maxdist(B, s_c) for the site s_c nearest B's centre. The nearest site of any point x of
-    B is no farther than s_c (so within U) and no closer than its mindist, so it is kept, ties
-    included. Candidates are found with a k-d tree (a ball of radius sqrt(U) + half the
-    bucket's diagonal around the centre holds them all), then filtered exactly.
+    U = maxdist(B, s_c) for the site s_c nearest B's centre, unless s_c is nearer than s to
+    every point of B (by a margin far beyond rounding, :func:`_dominated`). The nearest site of
+    any point x of B is no farther than s_c (so within U), no closer than its mindist, and at
+    least as near as s_c at x, so it is kept, ties included. Candidates are found with a k-d
+    tree (a ball of radius sqrt(U) + half the bucket's diagonal around the centre holds them
+    all), then filtered exactly. The dominance test halves the lists of irregular sets (a
+    merged Model I set: 5.3 to 2.7 sites a bucket; a 20 x 20 lattice rotated 30 degrees: 4.6
+    to 2.8) and leaves a lattice's alone (its buckets touch the cells' edges, where sites tie).
     """
     from scipy.spatial import cKDTree
 
@@ -224,9 +253,9 @@ def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 
         centre = blo + 0.5 * g.gh
         _, nearest = tree.query(centre)
         s = sites[nearest]
-        bound = np.sum(np.maximum(np.abs(s - blo), np.abs(s - bhi)) ** 2, axis=1)
+        c_far = np.sum(np.maximum(np.abs(s - blo), np.abs(s - bhi)) ** 2, axis=1)
         # slack for rounding in the kernels' bucket coordinate (a query may sit an ulp outside)
-        bound = bound * (1.0 + 1e-9) + 1e-300
+        bound = c_far * (1.0 + 1e-9) + 1e-300
         balls = tree.query_ball_point(centre, np.sqrt(bound) + half_diag * (1.0 + 1e-9),
                                       return_sorted=True)
         lens = np.fromiter((len(x) for x in balls), dtype=np.int64, count=len(balls))
@@ -234,10 +263,27 @@ def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 
         owner = np.repeat(np.arange(len(b)), lens)
         gap = np.maximum(np.maximum(blo[owner] - sites[flat], sites[flat] - bhi[owner]), 0.0)
         keep = np.sum(gap**2, axis=1) <= bound[owner]
+        keep &= ~_dominated_reference(sites[flat], s[owner], blo[owner], bhi[owner],
+                                      c_far[owner])
         cands.append(flat[keep])
         counts.append(np.bincount(owner[keep], minlength=len(b)))
     cstart = np.cumsum(np.concatenate(counts)).astype(np.int64)
     return cstart, np.concatenate(cands).astype(np.int64)
+
+
+def _dominated_reference(si, sc, blo, bhi, c_far):
+    """:func:`_dominated` for rows of sites si, sc and boxes [blo, bhi] (the same operations
+    in the same order)."""
+    w = si - sc
+    x = np.where(w >= 0.0, bhi, blo)
+    terms = w * (2.0 * x - si - sc)
+    far_terms = np.maximum(np.abs(si - blo), np.abs(si - bhi)) ** 2
+    gap = np.zeros(len(si))
+    far = np.zeros(len(si))
+    for d in range(si.shape[1]):
+        gap += terms[:, d]
+        far += far_terms[:, d]
+    return gap + _DOMINANCE * (far + c_far) < 0.0
 
 
 def spacing_cell(count: int, lo, hi) -> float:
