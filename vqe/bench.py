@@ -35,6 +35,9 @@ CASES = {
 }
 GROWING = {"bait4_radius045"}  # timed from an empty store: the sites grow during the run
 TWIN_TURNS = 100_000
+# rounds of the adaptive cases (vqe.adapt.bench; 0.1-0.4 s a trial): their ratios are the
+# target, and a median of 3 moved by +-0.05 from run to run on this machine
+ADAPTIVE_REPEATS = 7
 
 
 def time_case(env: EnvConfig, store: StoreConfig, turns: int, fresh: bool) -> float:
@@ -107,11 +110,21 @@ def main(argv=None) -> int:
     if not only:
         result.update(twin_ratio())
         print(f"twin_ratio         {result['twin_ratio']:8.1f} (target >= 30)", flush=True)
-        adaptive = optional("vqe.adapt.bench", "cases")
+        adaptive = optional("vqe.adapt.bench", "rounds")
         if adaptive is not None:
-            for name, value in adaptive().items():
-                result["cases"][name] = {"turns_per_s": value}
+            from vqe.adapt.bench import paired_ratios, ratios
+
+            runs = adaptive(repeats=max(args.repeats, ADAPTIVE_REPEATS))
+            for name, values in runs.items():
+                value = statistics.median(values)
+                result["cases"][name] = {"turns_per_s": value, "runs": values}
                 print(f"{name:18s} {value / 1e6:8.2f} M turns/s", flush=True)
+            rates = {k: v["turns_per_s"] for k, v in result["cases"].items() if k in runs}
+            result["adaptive_ratio"] = {"of_medians": ratios(rates),
+                                        "paired": paired_ratios(runs), "target": 0.5}
+            for name, value in result["adaptive_ratio"]["paired"].items():
+                print(f"{name:18s} {value:8.3f} of its fixed store (paired; target >= 0.5)",
+                      flush=True)
         overhead = optional("vqe.sweep.bench", "overhead")
         if overhead is not None:
             result["sweep_overhead"] = overhead()

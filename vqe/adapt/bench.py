@@ -15,11 +15,12 @@ shared machine a descheduled process loses wall time, not CPU time), or / the wa
 seconds of its episodes as the trial records them (``clock="wall"``). The
 four cases run back to back, ``repeats`` times, after a short run of each compiles everything;
 each rate is the median over the repeats, and :func:`ratios` divides each adaptive rate by its
-reference's. The target is a ratio >= 0.5. Timings are wall-clock and noisy on a shared
-machine: compare ratios from one call, not rates across calls.
+reference's (:func:`paired_ratios`: the median of the rounds' own ratios). The target is a
+ratio >= 0.5. Timings are noisy on a shared machine: compare ratios from one call, not rates
+across calls.
 
 ``python -m vqe.adapt.bench [--episodes 10] [--turns 100000] [--repeats 3] [--clock process]``
-prints the rates and ratios as JSON.
+prints the rates and both ratios as JSON.
 """
 
 from __future__ import annotations
@@ -89,10 +90,10 @@ def warm_up() -> None:
         run_trial(cfg, 0)
 
 
-def cases(episodes: int = 10, turns: int = 100_000, repeats: int = 3, warm: bool = True,
-          clock: str = "process") -> dict[str, float]:
-    """``{name: turns per second}`` (median over ``repeats`` back-to-back rounds) of the four
-    cases: model2_addition, model2_vqe14, model1_integration, model1_vqe13."""
+def rounds(episodes: int = 10, turns: int = 100_000, repeats: int = 3, warm: bool = True,
+           clock: str = "process") -> dict[str, list[float]]:
+    """``{name: [turns per second of each round]}``: ``repeats`` back-to-back rounds of the four
+    cases (model2_addition, model2_vqe14, model1_integration, model1_vqe13), in that order."""
     if warm:
         warm_up()
     cfgs = configs(episodes, turns)
@@ -100,12 +101,27 @@ def cases(episodes: int = 10, turns: int = 100_000, repeats: int = 3, warm: bool
     for _ in range(max(1, int(repeats))):
         for name, cfg in cfgs.items():
             rates[name].append(turns_per_second(cfg, clock=clock))
-    return {k: float(statistics.median(v)) for k, v in rates.items()}
+    return rates
+
+
+def cases(episodes: int = 10, turns: int = 100_000, repeats: int = 3, warm: bool = True,
+          clock: str = "process") -> dict[str, float]:
+    """``{name: turns per second}``: the median over the :func:`rounds`."""
+    return {k: float(statistics.median(v))
+            for k, v in rounds(episodes, turns, repeats, warm, clock).items()}
 
 
 def ratios(rates: dict[str, float]) -> dict[str, float]:
     """Each adaptive case's rate over its fixed-store reference's (target >= 0.5)."""
     return {k: rates[k] / rates[ref] for k, ref in PAIRS.items() if k in rates and ref in rates}
+
+
+def paired_ratios(runs: dict[str, list[float]]) -> dict[str, float]:
+    """Median over rounds of each adaptive case's rate over its reference's in the same round
+    (a round's two trials run within a second of each other, so the ratio does not see the
+    machine's drift from minute to minute, which the medians of the rates do)."""
+    return {k: float(statistics.median(a / b for a, b in zip(runs[k], runs[ref], strict=True)))
+            for k, ref in PAIRS.items() if k in runs and ref in runs}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -116,8 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--clock", choices=CLOCKS, default="process")
     a = ap.parse_args(argv)
-    rates = cases(a.episodes, a.turns, a.repeats, clock=a.clock)
-    print(json.dumps({"turns_per_s": rates, "ratio": ratios(rates)}, indent=2))
+    runs = rounds(a.episodes, a.turns, a.repeats, clock=a.clock)
+    rates = {k: float(statistics.median(v)) for k, v in runs.items()}
+    print(json.dumps({"turns_per_s": rates, "ratio": ratios(rates),
+                      "paired_ratio": paired_ratios(runs)}, indent=2))
     return 0
 
 
