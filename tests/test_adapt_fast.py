@@ -5,12 +5,14 @@ import dataclasses
 import numpy as np
 import pytest
 
+import vqe.adapt.lbg as lbg_module
 import vqe.adapt.runner as adapt_runner
 from vqe.adapt.blocks import BlockVotes, min_pairwise_distance, stv_points
 from vqe.adapt.controller import AdditionController
 from vqe.adapt.fast import MAX_DIM, StvPipe
+from vqe.adapt.fast import assign as fast_assign
 from vqe.adapt.integrate import greedy_at, greedy_at_reference
-from vqe.adapt.lbg import lbg
+from vqe.adapt.lbg import group_error, lbg, nearest
 from vqe.adapt.stv import StvExtractor
 from vqe.config import AdaptConfig, BudgetConfig, EnvConfig, RunConfig, StoreConfig
 from vqe.trial import run_trial
@@ -202,18 +204,48 @@ def test_compiled_chunk_loop_equals_python_loop(cfg, monkeypatch):
     assert fast.extra["added"].sum() > 0
 
 
-def test_lbg_growth_leaves_the_generator_as_the_python_loop():
+@pytest.mark.parametrize("block", [1, 8, 32])
+def test_lbg_growth_leaves_the_generator_as_the_python_loop(block, monkeypatch):
     """The compiled growth loop draws its directions ahead and sets the stream back."""
+    monkeypatch.setattr(lbg_module, "GROW_BLOCK", block)
     for seed in range(6):
         rng = np.random.default_rng(seed)
         centres = rng.random((int(rng.integers(2, 15)), 2))
         pts = centres[rng.integers(0, len(centres), 800)] + rng.normal(0, 0.02, (800, 2))
+        k_max = 40 if seed < 4 else 6  # 6: fewer directions than a block needed
         r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
-        a = lbg(pts, 40, r1, spread=0.01, fast=True)
-        b = lbg(pts, 40, r2, spread=0.01, fast=False)
-        assert a.codebook.shape[0] > 8  # many splits: more than one block of directions
+        a = lbg(pts, k_max, r1, spread=0.01, fast=True)
+        b = lbg(pts, k_max, r2, spread=0.01, fast=False)
+        assert a.codebook.shape[0] > min(8, k_max - 1)  # many splits: several blocks
         assert np.array_equal(a.codebook, b.codebook) and a.iterations == b.iterations
+        assert np.array_equal(a.labels, b.labels) and np.array_equal(a.error, b.error)
         assert r1.bit_generator.state == r2.bit_generator.state
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3, 7])
+def test_assign_scan_equals_nearest_with_ties(dim):
+    """The blocked, branch-free scan of the compiled assignment (fresh bounds: every input
+    scanned, a count that is not a multiple of the block) is the twin's argmin, ties (duplicated
+    QVs, inputs on a grid) to the lowest index; then again after the QVs moved a little."""
+    rng = np.random.default_rng(dim)
+    pts = np.round(rng.random((333, dim)) * 4) / 4
+    cb = np.round(rng.random((23, dim)) * 4) / 4
+    cb[7] = cb[3]  # a duplicated QV: its inputs go to row 3
+    labels, u, l = np.zeros(333, np.int64), np.full(333, np.inf), np.zeros(333)
+    for _ in range(2):
+        err, counts = fast_assign(pts, cb, labels, u, l)
+        want = nearest(pts, cb)
+        assert np.array_equal(labels, want)
+        assert np.array_equal(err, group_error(pts, cb, want))
+        assert np.array_equal(counts, np.bincount(want, minlength=cb.shape[0]))
+        d = np.sqrt(((pts[:, None, :] - cb[None]) ** 2).sum(-1))
+        assert np.all(u >= d[np.arange(333), want] * (1 - 1e-12))
+        d[np.arange(333), want] = np.inf
+        assert np.all(l <= d.min(1) * (1 + 1e-12))
+        moved = np.sqrt(((cb - (cb + 1e-3)) ** 2).sum(1)).max() * (1 + 1e-9)
+        cb = cb + 1e-3
+        u += moved
+        l -= moved
 
 
 def test_min_distance_select_twins():

@@ -100,6 +100,7 @@ def _refine_reference(points, codebook, scale, threshold, max_iter, step):
 
 
 GROW_MAX_DIM = 7  # numpy sums a row of <= 7 terms in order, as the compiled loop does
+GROW_BLOCK = 32  # random directions drawn ahead at first (then twice as many each time)
 
 
 def _grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng, bounds):
@@ -112,11 +113,12 @@ def _grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng
     normals = np.zeros((0, dim))
     norms = np.zeros(0)
     used, iters, converged, movement = 0, 0, True, None
-    block = 8
+    block = max(1, min(k_max - codebook.shape[0], GROW_BLOCK))  # a split adds one QV
     while True:
         more = rng.standard_normal((block, dim))
         normals = np.concatenate([normals, more])
-        norms = np.concatenate([norms, [np.linalg.norm(r) for r in more]])
+        # np.linalg.norm of a real vector is sqrt(x.dot(x)); taken so, without its overhead
+        norms = np.concatenate([norms, np.sqrt([r.dot(r) for r in more])])
         codebook, moved, it, ok, used, again = fast_grow(
             points, codebook, scale, threshold, max_iter, step, spread, k_max, bounds.labels,
             bounds.u, bounds.l, normals, norms, used)
