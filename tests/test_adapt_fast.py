@@ -335,3 +335,82 @@ def test_delaunay_edges_are_the_unique_sorted_rows():
         want = np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
         got = delaunay_edges(sites)
         assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_block_grouping_equals_candidates_select_and_clears():
+    """The compiled grouping step (candidates, min-distance selection, both clears) leaves the
+    votes and returns the centroids of the sequence of BlockVotes / min_distance_select calls
+    it replaces in AdditionController._group."""
+    from vqe.adapt.blocks import min_distance_select
+    from vqe.adapt.fast import block_grouping
+
+    rng = np.random.default_rng(8)
+    chosen_some = chosen_none = 0
+    for _ in range(80):
+        a, b = (BlockVotes(LOW, HIGH, 30, 3, 6.0, fast=False) for _ in range(2))
+        for _ in range(int(rng.integers(1, 4))):
+            pts = np.round(rng.uniform(-110, 110, (int(rng.integers(0, 400)), 2)) / 20) * 20
+            act = rng.integers(0, 3, len(pts))
+            a.add(pts, act)
+            b.add(pts, act)
+        existing = np.round(rng.uniform(-100, 100, (int(rng.integers(0, 12)), 2)))
+        ratio, limit = float(rng.choice([0.0, 0.3, 2.0])), int(rng.integers(-1, 6))
+        dmin = min_pairwise_distance(existing)
+        cand, groups, _ = a.candidates()
+        chosen = min_distance_select(cand, existing, ratio, limit, dmin)
+        a.clear(groups)
+        if chosen.size:
+            a.clear()
+        radius = 0.0 if not np.isfinite(dmin) else ratio * dmin
+        got = block_grouping(b.count, b.sums, b.crossed, float(b.threshold), b.n_actions,
+                             np.ascontiguousarray(existing), float(radius), limit)
+        want = cand[chosen]
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got, want)
+        for f in ("count", "sums", "crossed"):
+            assert np.array_equal(getattr(a, f), getattr(b, f)), f
+        chosen_some += chosen.size > 0
+        chosen_none += chosen.size == 0 and len(groups) > 0
+    assert chosen_some >= 5 and chosen_none >= 2  # both branches of the clears
+
+
+def test_vote_lists_groups_whose_batch_sums_cancel_to_zero():
+    """A group whose batch sums come back to (0, 0) within a batch is listed again: its sums
+    still join the group's at the batch's end, as BlockVotes.add's."""
+    from vqe.adapt import fast
+
+    batch = 6
+    pts = np.array([[1.0, 2.0], [-1.0, -2.0], [3.0, 1.0], [0.5, 0.5], [-0.5, -0.5],
+                    [0.0, 0.0], [2.0, 2.0], [-2.0, -2.0], [4.0, 4.0], [0.0, 0.0],
+                    [1.0, 1.0], [-1.0, -1.0]])
+    act = np.zeros(len(pts), np.int64)
+    votes = BlockVotes(LOW, HIGH, 1, 1, 100.0)  # one group: every vote lands in it
+    ref = BlockVotes(LOW, HIGH, 1, 1, 100.0, fast=False)
+    pipe = StvPipe(2, LOW, HIGH, 10, "mid", votes, batch)
+    pipe.set_mode(False, False, True)
+    for lo in range(0, len(pts), 4):  # calls end mid-batch: the list carries over
+        k = min(4, len(pts) - lo)
+        q = int(pipe.state[fast.S_QUEUED])
+        pipe.pts[q:q + k], pipe.act[q:q + k] = pts[lo:lo + k], act[lo:lo + k]
+        pipe.state[fast.S_QUEUED] = q + k
+        blow, bhigh, count, sums, crossed = pipe._varrays
+        fast._vote(pipe.pts, pipe.act, pipe.grp, pipe.state, pipe.mode, blow, bhigh, count,
+                   sums, crossed, pipe._tmp, pipe._recip)
+    for b0 in range(0, len(pts), batch):
+        ref.add_reference(pts[b0:b0 + batch], act[b0:b0 + batch])
+    assert np.array_equal(votes.sums, ref.sums) and np.array_equal(votes.count, ref.count)
+    assert not np.any(pipe._tmp) and int(pipe.state[fast.S_TOUCHED]) == 0
+
+
+def test_small_pipe_buffers_give_the_same_trial(monkeypatch):
+    """StvPipe starting with tiny buffers (drive returns R_ROOM for each doubling) runs the
+    same trial as with the default room."""
+    from vqe.adapt import fast
+
+    cfg = _cfg("model2", "addition", 3, 30000, target=40, stv_batch=400, chunk=700)
+    want = run_trial(cfg, 0)
+    monkeypatch.setattr(fast, "PIPE_ROOM", 8)
+    got = run_trial(cfg, 0)
+    assert got.equals(want)
+    for k, v in want.extra.items():
+        assert np.array_equal(got.extra[k], v, equal_nan=True), k

@@ -148,3 +148,52 @@ def test_radius_lists_hold_the_sites_within_the_radius_of_each_bucket(dim, radiu
             for b in range(n_buckets) if st.fill[b]]
     used.sort()
     assert all(a[1] <= b[0] for a, b in zip(used, used[1:], strict=False))
+
+
+def test_default_grid_of_a_fixed_set_equals_the_step_by_step_build():
+    """sites_store's default grid (vqe.stores.index.spaced_grid: two compiled calls, ties asked
+    of the k-d tree) is the step-by-step build's (bounding_box, spacing_cell, grid_spec,
+    candidate_lists), array for array; a grid that must be widened takes the general path."""
+    from vqe.stores.build import sites_store
+    from vqe.stores.index import (
+        MAX_BUCKETS,
+        bounding_box,
+        candidate_lists,
+        grid_spec,
+        spaced_grid,
+        spacing_cell,
+    )
+
+    rng = np.random.default_rng(21)
+    cases = [(lattice_sites(n, LO, HI), LO, HI, MAX_BUCKETS) for n in (1, 3, 10, 14)]
+    cases.append((rotate_sites(lattice_sites(12, LO, HI), 30.0, np.zeros(2)), LO, HI,
+                  MAX_BUCKETS))
+    for dim in (1, 2, 3, 4):
+        lo, hi = -np.ones(dim), np.ones(dim)
+        for n in (1, 7, 46, 200):
+            cases.append((rng.uniform(-1.2, 1.1, (n, dim)), lo, hi, MAX_BUCKETS))
+            cases.append((np.round(rng.uniform(-1, 1, (n, dim)) * 4) / 4, lo, hi, MAX_BUCKETS))
+    cases.append((rng.uniform(-1, 1, (50, 2)), -np.ones(2), np.ones(2), 16))  # widened
+    fast_built = 0
+    for sites, lo, hi, cap in cases:
+        dim = sites.shape[1]
+        glo, ghi = bounding_box(sites, lo, hi)
+        cell = spacing_cell(len(sites), glo, ghi) / 4.0 ** (1.0 / dim)
+        g = grid_spec(glo, ghi, cell, cap)
+        want_lists = candidate_lists(sites, g)
+        got = spaced_grid(sites, lo, hi, cap)
+        if got is not None:
+            fast_built += 1
+            for f in ("glo", "gh", "ginv", "gdims", "gstride"):
+                a, b = getattr(got[0], f), getattr(g, f)
+                assert a.dtype == b.dtype and np.array_equal(a, b), f
+            for a, b in zip(got[1:], want_lists, strict=True):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
+        origin = rng.integers(0, 3, len(sites)).astype(np.int8)
+        fast = sites_store(sites, 4, lo, hi, 0.5, max_buckets=cap, origin=origin)
+        slow = sites_store(sites, 4, lo, hi, 0.5, cell=cell, max_buckets=cap, origin=origin)
+        for f in fast._fields[1:]:
+            a, b = getattr(fast, f), getattr(slow, f)
+            assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), f
+    assert spaced_grid(cases[-1][0], -np.ones(2), np.ones(2), 16) is None
+    assert fast_built >= len(cases) - 1

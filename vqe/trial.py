@@ -113,11 +113,15 @@ class TrialRunner:
                 self.store = grow(self.store)
         return int(counts[0]), int(counts[1])
 
-    def replace_store(self, store: StoreArrays) -> None:
-        """Swap in a new site set (adaptive methods); the current state is looked up again."""
+    def replace_store(self, store: StoreArrays, look_up: bool = True) -> None:
+        """Swap in a new site set (adaptive methods); the current state is looked up again,
+        now or (``look_up=False``) by the next kernel call, which looks up an unknown row
+        before its first turn (``clock[1] = -1``: the same lookup, no random draw for a fixed
+        set)."""
         self.store = store
         self.clock[1] = -1
-        self.run(0)
+        if look_up:
+            self.run(0)
 
 
 def empty_episodes(n: int) -> dict[str, np.ndarray]:

@@ -41,7 +41,14 @@ from .blocks import (
     min_pairwise_distance,
     stv_points,
 )
-from .fast import MAX_DIM, R_GROUP, StvPipe, nearest_after_merge, nearest_sites
+from .fast import (
+    MAX_DIM,
+    R_GROUP,
+    StvPipe,
+    block_grouping,
+    nearest_after_merge,
+    nearest_sites,
+)
 from .integrate import (
     GreedyTracker,
     apply_merges,
@@ -225,7 +232,9 @@ class AdditionController:
         vote = self.pipe_mode()[2]
         new = None
         cur = (sites, np.asarray(q), np.asarray(origin), np.asarray(stage))
+        renamed = False  # a first stage replaced the rows (later stages keep every row)
         while not self.done:
+            renamed |= self.stage == 0
             if vote:
                 if not stop:
                     break
@@ -238,7 +247,9 @@ class AdditionController:
             new, cur = self._grown(new, cur, grown, turn)
             vote = self.pipe_mode()[2]
             stop = vote and not self.done and self.pipe.feed(None, cur[0], *self.pipe_mode())
-        if new is not None:
+        if new is not None and renamed:
+            # (a grouping past the first stage appends its VQEs after the rows it keeps, in
+            # order: its old_to_new is the identity, and renaming would change nothing)
             self.remap_rows(new.old_to_new(len(sites)))
         return new
 
@@ -251,25 +262,36 @@ class AdditionController:
             self.votes.clear()
             return self._add(sites[:0], q[:0], origin[:0], stage[:0], np.zeros(0, np.int64),
                              new_sites)
-        vqe = origin != ORIGIN_TEMPORARY
-        room = self.cfg.target - int(vqe.sum())
+        existing = sites[origin != ORIGIN_TEMPORARY]
+        room = self.cfg.target - existing.shape[0]
         if self._dmin[0] != self.stage:  # the VQE set changes only with the stage
-            self._dmin = (self.stage, min_pairwise_distance(sites[vqe]))
+            self._dmin = (self.stage, min_pairwise_distance(existing))
         dmin = self._dmin[1]
         if self.grouping == "blocks":
             if pts is not None:
                 self.votes.add(pts, act)
-            cand, groups, _ = self.votes.candidates()
-            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin,
+            v = self.votes
+            if self.fast and v.fast and sites.shape[1] <= MAX_DIM:
+                # candidates, min_distance_select and both clears in one compiled pass
+                radius = 0.0 if not np.isfinite(dmin) else self.cfg.ratio * dmin
+                new_sites = block_grouping(v.count, v.sums, v.crossed, float(v.threshold),
+                                           v.n_actions, np.ascontiguousarray(existing),
+                                           float(radius), int(room))
+                if new_sites.shape[0] == 0:
+                    return None
+                return self._add(sites, q, origin, stage, np.arange(sites.shape[0]),
+                                 new_sites)
+            cand, groups, _ = v.candidates()
+            chosen = min_distance_select(cand, existing, self.cfg.ratio, room, dmin,
                                          fast=self.fast)
-            self.votes.clear(groups)  # every evaluated group starts again
+            v.clear(groups)  # every evaluated group starts again
             if chosen.size:
-                self.votes.clear()  # a new stage collects its STVs afresh (thesis 6.3.2)
+                v.clear()  # a new stage collects its STVs afresh (thesis 6.3.2)
         else:
             res = lbg(pts, room, self.rng, self.cfg.lbg_threshold, self.cfg.lbg_max_iter,
                       self.cfg.lbg_step, self.cfg.lbg_spread, fast=self.fast)
             cand = res.codebook
-            chosen = min_distance_select(cand, sites[vqe], self.cfg.ratio, room, dmin,
+            chosen = min_distance_select(cand, existing, self.cfg.ratio, room, dmin,
                                          fast=self.fast)
         if chosen.size == 0:
             return None
@@ -281,7 +303,7 @@ class AdditionController:
         self._last_added = k
         self.stage += 1
         self.n_added += k
-        out = SiteSet(np.vstack([sites, new_sites]), np.vstack([q, self.fresh_q(k)]),
+        out = SiteSet(np.concatenate([sites, new_sites]), np.concatenate([q, self.fresh_q(k)]),
                       np.concatenate([origin, np.full(k, ORIGIN_ADDED, np.int8)]),
                       np.concatenate([stage, np.full(k, self.stage, np.int16)]),
                       np.concatenate([keep, np.full(k, -1, np.int64)]))

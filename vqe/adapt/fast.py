@@ -5,7 +5,9 @@ the same bytes): :class:`StvPipe` is ``StvExtractor("path")`` + ``AdditionContro
 + ``stv_points``; :func:`votes_add` is ``BlockVotes.add_reference``; :func:`refine` /
 :func:`assign` are ``lbg._refine_reference`` / ``nearest`` + ``group_error`` (with Hamerly's
 bounds, which skip only provably unchanged assignments);
-:func:`nearest_sites` is the argmin of ``integrate.greedy_at_reference``.
+:func:`nearest_sites` is the argmin of ``integrate.greedy_at_reference``;
+:func:`block_grouping` is ``BlockVotes.candidates_reference`` + ``min_distance_select_reference``
++ ``BlockVotes.clear``.
 
 :func:`drive` runs the chunk loop of an adaptive trial (turn kernel, then these passes)
 without returning to Python between chunks that change nothing.
@@ -28,7 +30,8 @@ import math
 import numpy as np
 from numba import njit
 
-from vqe.kernels.turns import run_site_turns
+from vqe.kernels.stores import KIND_SITES
+from vqe.kernels.turns import WORLD_BUGPOS, kernel, run_site_turns
 
 MAX_DIM = 7  # numpy sums < 8 terms sequentially (8 and more pairwise); beyond: the twins
 EVENT_REWARD = 1
@@ -38,8 +41,14 @@ POINT_CODES = {"mid": 0, "start": 1, "end": 2}
 # ---------------------------------------------------------------- STV extraction + acceptance
 # StvPipe.state (int64): closed runs of the open path, a run is open (0/1), points queued,
 # queued points already voted (the current batch so far), vote serial, threshold crossings in
-# the current batch.
-S_NPATH, S_OPEN, S_QUEUED, S_VOTED, S_SERIAL, S_CROSSED = range(6)
+# the current batch, groups listed in StvPipe.grp for the current batch (see _vote).
+S_NPATH, S_OPEN, S_QUEUED, S_VOTED, S_SERIAL, S_CROSSED, S_TOUCHED = range(7)
+# StvPipe's first buffer sizes (runs of the open path, queued points): a Model II trial's
+# paths reach ~30k runs. Each doubling past them costs drive a return to Python (R_ROOM);
+# from 64 / 1024 a trial took 11. Untouched room costs no memory (pages are mapped on use).
+PIPE_ROOM = 1 << 14
+# Model II's turn loop on a VQE set with 4 actions, which drive calls directly
+_M2_SITES_4 = kernel(WORLD_BUGPOS, KIND_SITES, 2, 4)
 # StvPipe.mode (int64): scope "final" (0/1), reference filter (0/1), point code, temp_n,
 # vote (0/1), stv_batch, votes needed to pass the threshold, blocks per side, actions.
 M_FINAL, M_FILTER, M_POINT, M_TEMP_N, M_VOTE, M_BATCH, M_NEED, M_BLOCKS, M_ACTIONS = range(9)
@@ -130,12 +139,14 @@ def _runs(act, event, cur, has_open, rs, rw):
     nw = 0
     for i in range(act.shape[0]):
         a = act[i]
-        rs[nr] = i  # scratch until nr moves past it (no branch: actions change at random)
+        # scratch until nr moves past it (no branch: actions change at random); nr and nw
+        # index as unsigned (no negative-index wraparound code)
+        rs[np.uint64(nr)] = i
         nr += np.int64((a != cur) | ended)
         cur = a
         ended = event[i] == EVENT_REWARD
         if ended:
-            rw[nw] = nr
+            rw[np.uint64(nw)] = nr
             nw += 1
     rs[nr] = act.shape[0]
     return nr, nw
@@ -163,12 +174,15 @@ def _path_stvs(obs, nobs, act, row, rs, rw, nw, ncar, p_start, p_end, p_act, p_r
         for k in range(n_k - 1 if scope_final == 1 else 0, n_k):
             # the run's start, end, action and first row: a carried copy or the trace
             if dim == 2:  # the models' case, written out (0.0 + a + b == a + b)
+                # (indices as unsigned, every one >= 0: no negative-index wraparound code)
                 if k < nc:
-                    x0, x1, e0, e1 = p_start[k, 0], p_start[k, 1], p_end[k, 0], p_end[k, 1]
-                    a, r = p_act[k], p_row[k]
+                    uk = np.uint64(k)
+                    x0, x1, e0, e1 = p_start[uk, 0], p_start[uk, 1], p_end[uk, 0], p_end[uk, 1]
+                    a, r = p_act[uk], p_row[uk]
                 else:
-                    i_s = rs[first + k - nc]
-                    i_e = rs[first + k - nc + 1] - 1
+                    uq = np.uint64(first + k - nc)
+                    i_s = np.uint64(rs[uq])
+                    i_e = np.uint64(rs[uq + np.uint64(1)] - 1)
                     x0, x1, e0, e1 = obs[i_s, 0], obs[i_s, 1], nobs[i_e, 0], nobs[i_e, 1]
                     a, r = act[i_s], row[i_s]
                 if filt:
@@ -179,8 +193,9 @@ def _path_stvs(obs, nobs, act, row, rs, rw, nw, ncar, p_start, p_end, p_act, p_r
                     t2 = d0 * d0 + d1 * d1
                     v2 = np.inf
                     if r >= 0:
-                        d0 = x0 - sites[r, 0]
-                        d1 = x1 - sites[r, 1]
+                        ur = np.uint64(r)
+                        d0 = x0 - sites[ur, 0]
+                        d1 = x1 - sites[ur, 1]
                         s2 = d0 * d0 + d1 * d1
                         if s2 < v2:
                             v2 = s2
@@ -193,16 +208,17 @@ def _path_stvs(obs, nobs, act, row, rs, rw, nw, ncar, p_start, p_end, p_act, p_r
                                 v2 = s2
                     if not _sqrt_less(t2, v2):
                         continue  # a "VQE to VQE" STV
+                un = np.uint64(nout)
                 if point == 0:
-                    out_pts[nout, 0] = 0.5 * (x0 + e0)
-                    out_pts[nout, 1] = 0.5 * (x1 + e1)
+                    out_pts[un, 0] = 0.5 * (x0 + e0)
+                    out_pts[un, 1] = 0.5 * (x1 + e1)
                 elif point == 1:
-                    out_pts[nout, 0] = x0
-                    out_pts[nout, 1] = x1
+                    out_pts[un, 0] = x0
+                    out_pts[un, 1] = x1
                 else:
-                    out_pts[nout, 0] = e0
-                    out_pts[nout, 1] = e1
-                out_act[nout] = a
+                    out_pts[un, 0] = e0
+                    out_pts[un, 1] = e1
+                out_act[un] = a
                 nout += 1
                 continue
             # (copied, not aliased: assigning arrays to a variable costs reference counts)
@@ -259,8 +275,9 @@ def _carry(obs, nobs, act, row, rs, first, nr, base, p_start, p_end, p_act, p_ro
     """Copy the chunk's runs first..nr-1 (see :func:`_runs`) to the carried runs from row
     ``base`` on: start, end, action, first row."""
     for q in range(first, nr):
-        s0, e0 = rs[q], rs[q + 1] - 1
-        m = base + q - first
+        # (indices as unsigned, every one >= 0: no negative-index wraparound code)
+        s0, e0 = np.uint64(rs[q]), np.uint64(rs[q + 1] - 1)
+        m = np.uint64(base + q - first)
         if obs.shape[1] == 2:
             p_start[m, 0] = obs[s0, 0]
             p_start[m, 1] = obs[s0, 1]
@@ -280,11 +297,19 @@ def _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, cros
     """Block votes of the queued points, in order (BlockVotes.add batch by batch): counts and
     crossings as they come; at a batch's end its coordinate sums, taken in vote order apart
     (like the twin's bincount), are added to the groups'. Returns 1 when it stopped at the end
-    of a batch in which a group passed the threshold, else 0."""
+    of a batch in which a group passed the threshold, else 0.
+
+    out_grp[:state[S_TOUCHED]] lists the groups the current batch has voted for, each listed
+    by a vote that found its batch sums at (0, 0) -- its first, or again after sums that
+    cancelled to zero -- so that a batch's end adds the sums of its distinct groups (a Model
+    II batch of 1000 votes has ~230) rather than once per vote (3 % of the pipe); a group
+    listed twice adds 0.0 the second time (sums are never -0.0: they start at +0.0, and
+    x + y is -0.0 only for two -0.0)."""
     dim = out_pts.shape[1]
     nout = state[S_QUEUED]
     batch, need, blocks, n_actions = mode[M_BATCH], mode[M_NEED], mode[M_BLOCKS], mode[M_ACTIONS]
     voted, serial, n_cross = state[S_VOTED], state[S_SERIAL], state[S_CROSSED]
+    touched = state[S_TOUCHED]
     stop = 0
     lo0, ext0, sc0 = blow[0], bhigh[0] - blow[0], recip[dim]  # in locals, as in _path_stvs
     lo1, ext1, sc1 = (blow[1], bhigh[1] - blow[1], recip[dim + 1]) if dim > 1 else (0.0, 1.0,
@@ -296,13 +321,30 @@ def _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, cros
     while base + voted < nout:
         v = base + voted
         if dim == 2:  # the models' case, written out
-            x0, x1 = out_pts[v, 0], out_pts[v, 1]
+            # (indices as unsigned: no negative-index wraparound code on the way to the
+            # group's sums and count, the loop's critical path; with _path_stvs's, ~15 % of
+            # the pipe)
+            uv = np.uint64(v)
+            x0, x1 = out_pts[uv, 0], out_pts[uv, 1]
             c = int(_floor_block(x0 - lo0, ext0, blocks, sc0))
             flat = min(max(c, 0), blocks - 1)
             c = int(_floor_block(x1 - lo1, ext1, blocks, sc1))
-            g = (flat * blocks + min(max(c, 0), blocks - 1)) * n_actions + out_act[v]
-            tmp[g, 0] += x0  # the batch's own sums, in vote order
-            tmp[g, 1] += x1
+            g = (flat * blocks + min(max(c, 0), blocks - 1)) * n_actions + out_act[uv]
+            ug = np.uint64(g)
+            t0, t1 = tmp[ug, 0], tmp[ug, 1]
+            out_grp[np.uint64(touched)] = g  # kept when the group's sums are still (0, 0)
+            touched += np.int64((t0 == 0.0) & (t1 == 0.0))
+            tmp[ug, 0] = t0 + x0  # the batch's own sums, in vote order
+            tmp[ug, 1] = t1 + x1
+            cnt = count[ug] + 1
+            count[ug] = cnt
+            if cnt == need:
+                crossed[ug] = serial
+                n_cross += 1
+            serial += 1
+            voted += 1
+            if voted < batch:
+                continue
         else:
             flat = 0
             for d in range(dim):
@@ -311,23 +353,27 @@ def _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, cros
                 c = min(max(c, 0), blocks - 1)
                 flat = flat * blocks + c
             g = flat * n_actions + out_act[v]
+            zero = True
             for d in range(dim):
+                zero &= tmp[g, d] == 0.0
                 tmp[g, d] += out_pts[v, d]
-        out_grp[v] = g
-        count[g] += 1
-        if count[g] == need:
-            crossed[g] = serial
-            n_cross += 1
-        serial += 1
-        voted += 1
-        if voted < batch:
-            continue
+            out_grp[touched] = g
+            touched += np.int64(zero)
+            count[g] += 1
+            if count[g] == need:
+                crossed[g] = serial
+                n_cross += 1
+            serial += 1
+            voted += 1
+            if voted < batch:
+                continue
         # the batch is complete: its sums join the groups', its points leave the queue
-        for m in range(base, base + batch):  # a group's later turns add 0.0 (sums are
-            g = out_grp[m]  # never -0.0)
+        for m in range(touched):
+            ug = np.uint64(out_grp[m])
             for d in range(dim):
-                sums[g, d] += tmp[g, d]
-                tmp[g, d] = 0.0
+                sums[ug, d] += tmp[ug, d]
+                tmp[ug, d] = 0.0
+        touched = 0
         base += batch
         voted = 0
         if n_cross > 0:
@@ -339,11 +385,10 @@ def _vote(out_pts, out_act, out_grp, state, mode, blow, bhigh, count, sums, cros
             for d in range(dim):
                 out_pts[m, d] = out_pts[m + base, d]
             out_act[m] = out_act[m + base]
-        for m in range(voted):
-            out_grp[m] = out_grp[m + base]
         nout -= base
     state[S_QUEUED], state[S_VOTED], state[S_SERIAL], state[S_CROSSED] = (nout, voted, serial,
                                                                           n_cross)
+    state[S_TOUCHED] = touched
     return stop
 
 
@@ -375,7 +420,7 @@ class StvPipe:
         self.mode = np.zeros(9, np.int64)
         self.mode[M_POINT], self.mode[M_TEMP_N], self.mode[M_BATCH] = (POINT_CODES[point],
                                                                        int(temp_n), int(batch))
-        self.state = np.zeros(6, np.int64)
+        self.state = np.zeros(7, np.int64)
         self.votes = votes
         recip = [1.0 / self.width]
         if votes is not None:
@@ -390,8 +435,8 @@ class StvPipe:
             self._varrays = (self.low, self.low, z, self._tmp, z)
             recip.append(np.zeros(self.dim))
         self._recip = np.concatenate(recip)
-        self._path(64)
-        self._queue(1024)
+        self._path(PIPE_ROOM)
+        self._queue(PIPE_ROOM)
 
     def _path(self, cap: int) -> None:
         """(Re)allocate the path buffers with room for cap runs, keeping the carried ones."""
@@ -550,6 +595,39 @@ def block_candidates(count, sums, crossed, threshold, n_actions):
         for d in range(dim):
             cent[i, d] = sums[g, d] / float(count[g])
     return cent, over, over % n_actions
+
+
+@njit(cache=True)
+def block_grouping(count, sums, crossed, threshold, n_actions, existing, radius, limit):
+    """One grouping of the block counting's next stages in one pass: the candidates
+    (:func:`block_candidates`), the ones accepted (:func:`select_far`: at least ``radius``
+    from every ``existing`` VQE and accepted candidate, at most ``limit``; none when limit
+    <= 0), then the votes of every evaluated group cleared (count 0, sums 0.0, crossed -1),
+    of all groups when a candidate was accepted (a new stage collects its STVs afresh).
+    Returns the accepted centroids (k, D), in order: what ``AdditionController._group``
+    computes with ``BlockVotes.candidates``, ``min_distance_select`` and ``BlockVotes.clear``
+    (the same arrays, one call instead of a dozen numpy ones between two chunks)."""
+    cent, over, _ = block_candidates(count, sums, crossed, threshold, n_actions)
+    m, dim = cent.shape
+    chosen = select_far(cent, existing, radius, limit) if m > 0 and limit > 0 else \
+        np.zeros(0, np.int64)
+    k = chosen.shape[0]
+    out = np.empty((k, dim))
+    for i in range(k):
+        for d in range(dim):
+            out[i, d] = cent[chosen[i], d]
+    if k > 0:
+        count[:] = 0
+        sums[:] = 0.0
+        crossed[:] = -1
+    else:
+        for i in range(m):
+            g = over[i]
+            count[g] = 0
+            for d in range(dim):
+                sums[g, d] = 0.0
+            crossed[g] = -1
+    return out
 
 
 # ---------------------------------------------------------------- LBG
@@ -1027,11 +1105,20 @@ def drive(ctl, world, wp, geo, lp, policy, st, rng, pos, clock, counts, trace, p
             if need > p_act.shape[0] or need + state[S_QUEUED] > qact.shape[0]:
                 reason = R_ROOM
                 break
-        run_site_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits, st.lo,
-                  st.inv_w, st.n, st.keys, st.table, st.sites, st.origin, st.stage, st.glo,
-                  st.gh, st.ginv, st.gdims, st.gstride, st.cstart, st.cand, st.fill,
-                  st.params, rng, pos, clock, counts, obs[:k], nobs[:k], act[:k], event[:k],
-                  row[:k])
+        if world == WORLD_BUGPOS and n_actions == 4:
+            # Model II's loop called directly: run_site_turns would pass the 35 arrays on
+            # once more (a reference-count round trip each, per chunk)
+            _M2_SITES_4(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits,
+                        st.lo, st.inv_w, st.n, st.keys, st.table, st.sites, st.origin,
+                        st.stage, st.glo, st.gh, st.ginv, st.gdims, st.gstride, st.cstart,
+                        st.cand, st.fill, st.params, rng, pos, clock, counts, obs[:k],
+                        nobs[:k], act[:k], event[:k], row[:k])
+        else:
+            run_site_turns(k, world, wp, geo, lp, policy, st.kind, st.count, st.q, st.visits,
+                           st.lo, st.inv_w, st.n, st.keys, st.table, st.sites, st.origin,
+                           st.stage, st.glo, st.gh, st.ginv, st.gdims, st.gstride, st.cstart,
+                           st.cand, st.fill, st.params, rng, pos, clock, counts, obs[:k],
+                           nobs[:k], act[:k], event[:k], row[:k])
         left -= k
         ran += k
         turn = clock[0]

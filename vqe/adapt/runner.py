@@ -154,7 +154,8 @@ class AdaptiveRun:
                 new = self.ctrl.resume(reason, st.sites[:c], st.q[:c], st.origin[:c],
                                        st.stage[:c], int(runner.clock[0]))
                 if new is not None:
-                    runner.replace_store(self._store(new, st))
+                    # the next kernel call (drive's, or runner.run's) looks the row up
+                    runner.replace_store(self._store(new, st), look_up=False)
         self._episode_extra(log0, r0)
         return int(counts[0]), int(counts[1])
 

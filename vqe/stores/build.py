@@ -26,6 +26,7 @@ from vqe.stores.index import (
     bounding_box,
     candidate_lists,
     grid_spec,
+    spaced_grid,
     spacing_cell,
 )
 
@@ -56,23 +57,33 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
     at zero: the trial fills them (``fill_uniform``) so that the draw order is the trial's."""
     sites = np.ascontiguousarray(sites, dtype=np.float64)
     count, dim = sites.shape
-    glo, ghi = bounding_box(sites, lo, hi)
-    if cell is None:
-        # about 4 buckets per site; a single bucket above GRID_MAX_DIM dimensions
-        cell = spacing_cell(count, glo, ghi) / 4.0 ** (1.0 / dim)
-        if dim > GRID_MAX_DIM:
-            cell = np.inf
-    g = grid_spec(glo, ghi, cell, max_buckets)
-    cstart, cand = candidate_lists(sites, g)
-    a = empty_fields(dim, n_actions)
-    a.update(count=np.array([count], dtype=np.int64),
-             q=np.zeros((count if with_q else 0, n_actions)),
-             visits=np.zeros(count, dtype=np.int64), sites=sites.copy(),
-             origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
-             stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
-             glo=g.glo, gh=g.gh, ginv=g.ginv, gdims=g.gdims, gstride=g.gstride,
-             cstart=cstart, cand=cand, params=np.array([0.0, q_init]))
-    return StoreArrays(kind=KIND_SITES, **a)
+    # the default grid of a small set in two compiled calls (vqe.stores.index.spaced_grid:
+    # the adaptive stores rebuild theirs at every stage), else step by step
+    built = spaced_grid(sites, lo, hi, max_buckets) if (
+        cell is None and 0 < count and dim <= GRID_MAX_DIM) else None
+    if built is None:
+        glo, ghi = bounding_box(sites, lo, hi)
+        if cell is None:
+            # about 4 buckets per site; a single bucket above GRID_MAX_DIM dimensions
+            cell = spacing_cell(count, glo, ghi) / 4.0 ** (1.0 / dim)
+            if dim > GRID_MAX_DIM:
+                cell = np.inf
+        g = grid_spec(glo, ghi, cell, max_buckets)
+        cstart, cand = candidate_lists(sites, g)
+    else:
+        g, cstart, cand = built
+    # empty_fields(dim, n_actions) for the fields a VQE set does not use, in field order
+    return StoreArrays(
+        kind=KIND_SITES, count=np.array([count], dtype=np.int64),
+        q=np.zeros((count if with_q else 0, n_actions)),
+        visits=np.zeros(count, dtype=np.int64), lo=np.zeros(dim), inv_w=np.zeros(dim),
+        n=np.zeros(1, dtype=np.int64), keys=np.zeros((0, dim), dtype=np.int16),
+        table=np.zeros(1, dtype=np.int64), sites=sites.copy(),
+        origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
+        stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
+        glo=g.glo, gh=g.gh, ginv=g.ginv, gdims=g.gdims, gstride=g.gstride, cstart=cstart,
+        cand=cand, fill=np.zeros(1, dtype=np.int64),
+        params=np.array([0.0, q_init]))
 
 
 def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,

@@ -81,7 +81,13 @@ def candidate_lists(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
     count, dim = sites.shape
     if count == 0 or dim > GRID_MAX_DIM or g.n_buckets * count > SCAN_MAX_PAIRS:
         return candidate_lists_reference(sites, g, chunk)
-    nearest = _scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride, _TIE)
+    return _lists_after_ties(sites, g, _scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride,
+                                                     _TIE))
+
+
+def _lists_after_ties(sites: np.ndarray, g: GridSpec, nearest: np.ndarray):
+    """The compiled scan's lists (:func:`_scan_lists`) once the k-d tree has named the nearest
+    site of every tied bucket centre (``nearest`` -1), as the reference does."""
     tied = np.flatnonzero(nearest < 0)
     if tied.size:
         from scipy.spatial import cKDTree
@@ -224,6 +230,84 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
                 r = r + 1 if side == 0 else r - 1
         cstart[b + 1] = m
     return cstart, cand[:m].copy()
+
+
+@njit(cache=True)
+def _box(sites, lo, hi):
+    """:func:`bounding_box` (min / max are exact) and the extent grid_spec and spacing_cell
+    take of it, ``max(ghi - glo, 1e-12)``: (glo, ghi, extent)."""
+    n, dim = sites.shape
+    glo, ghi, extent = lo.copy(), hi.copy(), np.empty(dim)
+    for d in range(dim):
+        for i in range(n):
+            glo[d] = min(glo[d], sites[i, d])
+            ghi[d] = max(ghi[d], sites[i, d])
+        extent[d] = max(ghi[d] - glo[d], 1e-12)
+    return glo, ghi, extent
+
+
+@njit(cache=True)
+def _grid_scan(sites, glo, extent, cell, max_buckets, max_pairs, tie):
+    """:func:`grid_spec` (glo, extent, cell) and the compiled scan of :func:`candidate_lists`
+    in one call: the same arrays operation for operation (IEEE divisions and products; the
+    product of the bucket counts in dimension order, as ``np.prod``). Returns (status, gh,
+    ginv, gdims, gstride, nearest, cstart, cand): status 1, all of them; 2, a bucket centre is
+    tied (``nearest`` -1 there: the k-d tree decides, then :func:`_scan_lists`); 0, the
+    general path is needed (the first width gives more than max_buckets buckets, or the grid
+    more than max_pairs (bucket, site) pairs)."""
+    n, dim = sites.shape
+    gdims = np.empty(dim, np.int64)
+    gstride = np.ones(dim, np.int64)
+    gh, ginv = np.empty(dim), np.empty(dim)
+    z = np.zeros(0, np.int64)
+    prod = 1.0
+    for d in range(dim):
+        gdims[d] = np.int64(max(1.0, np.floor(extent[d] / cell)))
+        prod *= float(gdims[d])
+    if not prod <= max_buckets:
+        return 0, gh, ginv, gdims, gstride, z, z, z
+    nb = 1
+    for d in range(dim):
+        gh[d] = extent[d] / gdims[d]
+        ginv[d] = 1.0 / gh[d]
+        if d > 0:
+            gstride[d] = gstride[d - 1] * gdims[d - 1]
+        nb *= gdims[d]
+    if nb * n > max_pairs:
+        return 0, gh, ginv, gdims, gstride, z, z, z
+    nearest = _scan_nearest(sites, glo, gh, gdims, gstride, tie)
+    for b in range(nb):
+        if nearest[b] < 0:
+            return 2, gh, ginv, gdims, gstride, nearest, z, z
+    cstart, cand = _scan_lists(sites, glo, gh, gdims, gstride, nearest)
+    return 1, gh, ginv, gdims, gstride, nearest, cstart, cand
+
+
+def spaced_grid(sites: np.ndarray, lo, hi, max_buckets: int = MAX_BUCKETS):
+    """The grid and candidate lists of a fixed set as :func:`vqe.stores.build.sites_store`
+    makes them by default -- about 4 buckets per site over ``bounding_box(sites, lo, hi)``
+    (:func:`spacing_cell`, :func:`grid_spec`), lists by :func:`candidate_lists` -- in two
+    compiled calls: (GridSpec, cstart, cand), the same arrays (ties at bucket centres are
+    asked of the k-d tree, as candidate_lists does). For a non-empty set of at most
+    GRID_MAX_DIM dimensions (float64, C order); None when the set needs the general path (a
+    widened grid, or too many pairs for the scan).
+
+    The adaptive stores rebuild their grid at every stage (small sets, ~0.3 ms in numpy
+    calls, as long as the scans): this keeps only the logarithm of spacing_cell in numpy
+    (its SIMD log, which a compiled log need not match to the last bit)."""
+    count, dim = sites.shape
+    glo, _, extent = _box(sites, np.asarray(lo, np.float64), np.asarray(hi, np.float64))
+    # spacing_cell(count, glo, ghi) / 4.0 ** (1.0 / dim), the same operations
+    cell = float(math.exp(np.log(extent).sum() / dim) / max(count, 1) ** (1.0 / dim))
+    cell /= 4.0 ** (1.0 / dim)
+    status, gh, ginv, gdims, gstride, nearest, cstart, cand = _grid_scan(
+        sites, glo, extent, cell, float(max_buckets), SCAN_MAX_PAIRS, _TIE)
+    if status == 0:
+        return None
+    g = GridSpec(glo, gh, ginv, gdims, gstride)
+    if status == 2:
+        cstart, cand = _lists_after_ties(sites, g, nearest)
+    return g, cstart, cand
 
 
 def candidate_lists_reference(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
