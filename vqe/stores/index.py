@@ -46,22 +46,41 @@ class GridSpec:
 
 
 def grid_spec(lo, hi, cell: float, max_buckets: int = MAX_BUCKETS) -> GridSpec:
-    """Buckets of width about ``cell`` (>= cell) tiling [lo, hi], at most max_buckets of them."""
+    """Buckets of width about ``cell`` (>= cell) tiling [lo, hi], at most max_buckets of them
+    (the width is widened until they fit)."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     extent = np.maximum(hi - lo, 1e-12)
     dim = lo.shape[0]
     cell = float(cell)
     while True:
-        gdims = np.maximum(1, np.floor(extent / cell)).astype(np.int64)
-        if float(np.prod(gdims.astype(np.float64))) <= max_buckets:
-            break
+        fits, gh, ginv, gdims, gstride = _grid_geometry(extent, cell, float(max_buckets))
+        if fits:
+            return GridSpec(lo.copy(), gh, ginv, gdims, gstride)
         cell *= 2.0 ** (1.0 / dim) * 1.01
-    gh = extent / gdims
-    gstride = np.ones(dim, dtype=np.int64)
-    for d in range(1, dim):
-        gstride[d] = gstride[d - 1] * gdims[d - 1]
-    return GridSpec(lo.copy(), gh, 1.0 / gh, gdims, gstride)
+
+
+@njit(cache=True)
+def _grid_geometry(extent, cell, max_buckets):
+    """Buckets of width ``cell`` or a little more over a box of sides ``extent``: (fits, gh,
+    ginv, gdims, gstride), per dimension max(1, floor(extent / cell)) buckets of width extent
+    / that; fits is False (and the rest unset) when they would be more than max_buckets."""
+    dim = extent.shape[0]
+    gdims = np.empty(dim, np.int64)
+    gstride = np.ones(dim, np.int64)
+    gh, ginv = np.empty(dim), np.empty(dim)
+    prod = 1.0
+    for d in range(dim):
+        prod *= max(1.0, np.floor(extent[d] / cell))
+    if not prod <= max_buckets:
+        return False, gh, ginv, gdims, gstride
+    for d in range(dim):
+        gdims[d] = np.int64(max(1.0, np.floor(extent[d] / cell)))
+        gh[d] = extent[d] / gdims[d]
+        ginv[d] = 1.0 / gh[d]
+        if d > 0:
+            gstride[d] = gstride[d - 1] * gdims[d - 1]
+    return True, gh, ginv, gdims, gstride
 
 
 def candidate_lists(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
@@ -248,30 +267,19 @@ def _box(sites, lo, hi):
 
 @njit(cache=True)
 def _grid_scan(sites, glo, extent, cell, max_buckets, max_pairs, tie):
-    """:func:`grid_spec` (glo, extent, cell) and the compiled scan of :func:`candidate_lists`
-    in one call: the same arrays operation for operation (IEEE divisions and products; the
-    product of the bucket counts in dimension order, as ``np.prod``). Returns (status, gh,
+    """:func:`grid_spec`'s first width (:func:`_grid_geometry`) and the compiled scan of
+    :func:`candidate_lists` in one call, the same arrays. Returns (status, gh,
     ginv, gdims, gstride, nearest, cstart, cand): status 1, all of them; 2, a bucket centre is
     tied (``nearest`` -1 there: the k-d tree decides, then :func:`_scan_lists`); 0, the
     general path is needed (the first width gives more than max_buckets buckets, or the grid
     more than max_pairs (bucket, site) pairs)."""
-    n, dim = sites.shape
-    gdims = np.empty(dim, np.int64)
-    gstride = np.ones(dim, np.int64)
-    gh, ginv = np.empty(dim), np.empty(dim)
+    n = sites.shape[0]
     z = np.zeros(0, np.int64)
-    prod = 1.0
-    for d in range(dim):
-        gdims[d] = np.int64(max(1.0, np.floor(extent[d] / cell)))
-        prod *= float(gdims[d])
-    if not prod <= max_buckets:
+    fits, gh, ginv, gdims, gstride = _grid_geometry(extent, cell, max_buckets)
+    if not fits:
         return 0, gh, ginv, gdims, gstride, z, z, z
     nb = 1
-    for d in range(dim):
-        gh[d] = extent[d] / gdims[d]
-        ginv[d] = 1.0 / gh[d]
-        if d > 0:
-            gstride[d] = gstride[d - 1] * gdims[d - 1]
+    for d in range(gdims.shape[0]):
         nb *= gdims[d]
     if nb * n > max_pairs:
         return 0, gh, ginv, gdims, gstride, z, z, z
@@ -297,9 +305,7 @@ def spaced_grid(sites: np.ndarray, lo, hi, max_buckets: int = MAX_BUCKETS):
     (its SIMD log, which a compiled log need not match to the last bit)."""
     count, dim = sites.shape
     glo, _, extent = _box(sites, np.asarray(lo, np.float64), np.asarray(hi, np.float64))
-    # spacing_cell(count, glo, ghi) / 4.0 ** (1.0 / dim), the same operations
-    cell = float(math.exp(np.log(extent).sum() / dim) / max(count, 1) ** (1.0 / dim))
-    cell /= 4.0 ** (1.0 / dim)
+    cell = _spacing(count, extent) / 4.0 ** (1.0 / dim)
     status, gh, ginv, gdims, gstride, nearest, cstart, cand = _grid_scan(
         sites, glo, extent, cell, float(max_buckets), SCAN_MAX_PAIRS, _TIE)
     if status == 0:
@@ -372,7 +378,12 @@ def _dominated_reference(si, sc, blo, bhi, c_far):
 
 def spacing_cell(count: int, lo, hi) -> float:
     """Mean site spacing of count sites spread over the box [lo, hi]."""
-    extent = np.maximum(np.asarray(hi, float) - np.asarray(lo, float), 1e-12)
+    return _spacing(count, np.maximum(np.asarray(hi, float) - np.asarray(lo, float), 1e-12))
+
+
+def _spacing(count: int, extent: np.ndarray) -> float:
+    """Mean site spacing of count sites spread over a box of sides ``extent`` (> 0): the
+    geometric mean side over count ** (1 / D)."""
     return float(math.exp(np.log(extent).sum() / extent.shape[0]) / max(count, 1) ** (
         1.0 / extent.shape[0]))
 
