@@ -38,6 +38,7 @@ import numpy as np
 from numba import njit
 
 from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
+from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
 from vqe.kernels.rng import step
 from vqe.kernels.stores import (
     KIND_LATTICE,
@@ -244,6 +245,18 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         memo = np.full((16, 3), np.nan)  # (heading, cos, sin) by 30-degree sector
         cos_h = 1.0
         sin_h = 0.0
+        # Model I's lattice cell without atan2 (vqe.kernels.polar) after a move, when the
+        # store is a lattice (n_div > 0: the Q-Table, or a VQE set that forms one) and the
+        # observation is not traced
+        polar = (world == WORLD_BAITVIEW and dim == 2 and n_baits == 1 and not record
+                 and (kind == KIND_LATTICE or kind == KIND_SITES) and n_div > 0)
+        p_bound = np.full(POLAR_BINS, np.nan)
+        p_below = np.zeros(POLAR_BINS, dtype=np.int64)
+        p_above = np.zeros(POLAR_BINS, dtype=np.int64)
+        if polar:
+            polar_table(lo[1], inv_w[1], n_div, p_bound, p_below, p_above)
+        p_scale = POLAR_BINS / 4.0
+        inv_norm = 1.0 / norm
         row = clock[1]
         t = clock[0]
         set_centres(wp, geo, t, centres)
@@ -350,8 +363,29 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
                     moved = True
 
+            # ---- the polar shortcut (vqe.kernels.polar): the row from the cells of u0 and of
+            # the pseudo-angle of d turned by minus the heading, when clear of every boundary
+            nrow = -1
+            if polar and moved:
+                dx = centres[0, 0] - px
+                dy = centres[0, 1] - py
+                u0 = (math.sqrt(dx * dx + dy * dy) * inv_norm - lo[0]) * inv_w[0]
+                rx = dx * cos_h + dy * sin_h
+                ry = dy * cos_h - dx * sin_h
+                p = pseudo_angle(rx, ry)
+                if p >= -2.0:  # not NaN (the agent on the bait's centre)
+                    b = min(np.uint64((p + 2.0) * p_scale), np.uint64(POLAR_BINS - 1))
+                    gap = p - p_bound[b]
+                    c1 = p_above[b] if gap >= 0.0 else p_below[b]
+                    edge = math.floor(u0 + 0.5)
+                    if abs(gap) >= P_MARGIN and (abs(u0 - edge) > U_MARGIN or edge < 1.0
+                                                 or edge > n_div - 1):
+                        c0 = min(max(int(math.floor(u0)), 0), n_div - 1)
+                        nrow = c0 + n_div * c1
             # ---- observe (SPEC 3.2, as _observe); value store: observation x -> row (SPEC 4)
-            if world == WORLD_BUGPOS:
+            if nrow >= 0:
+                pass  # the polar shortcut found the row
+            elif world == WORLD_BUGPOS:
                 x[0] = px
                 x[1] = py
             else:
@@ -362,8 +396,9 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     theta = math.atan2(dy, dx) / _DEG - ph
                     x[2 * k + 1] = mod360(theta + 180.0) / 360.0
             created = False
-            nrow = -1
-            if kind == KIND_LATTICE or kind == KIND_QBLOCK:
+            if nrow >= 0:
+                pass
+            elif kind == KIND_LATTICE or kind == KIND_QBLOCK:
                 # lattice cell, dim 0 fastest; truncation equals floor here (negative values
                 # clamp to 0 either way)
                 nrow = 0

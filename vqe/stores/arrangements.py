@@ -22,6 +22,30 @@ def lattice_sites(n: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return lo + (idx + 0.5) * width
 
 
+LATTICE_TOLERANCE = 1e-12  # cell widths: lattice_of's bound on a site's offset from its centre
+
+
+def lattice_of(sites: np.ndarray) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """The lattice the sites are the cell centres of, the inverse of :func:`lattice_sites`:
+    (lo, cells per unit 1 / width, n) when the S sites are, in order, the centres of an n^D
+    grid (n >= 2, S = n^D, dimension 0 fastest) to within LATTICE_TOLERANCE of a cell width;
+    None for any other set. The turn loop then finds a cell arithmetically (Model I's polar
+    shortcut, ``vqe.kernels.polar``): a site's nearest points are its cell."""
+    sites = np.asarray(sites, dtype=np.float64)
+    count, dim = sites.shape
+    n = int(round(count ** (1.0 / dim))) if count > 0 and dim > 0 else 0
+    if n < 2 or n**dim != count:
+        return None
+    width = (sites[-1] - sites[0]) / (n - 1)
+    if not np.all(width > 0.0):
+        return None
+    lo = sites[0] - 0.5 * width
+    idx = np.indices((n,) * dim).reshape(dim, -1)[::-1].T  # dimension 0 fastest
+    if np.max(np.abs(sites - (lo + (idx + 0.5) * width)) / width) > LATTICE_TOLERANCE:
+        return None
+    return lo, 1.0 / width, n
+
+
 def rotate_sites(sites: np.ndarray, angle_deg: float, centre: np.ndarray) -> np.ndarray:
     """Rotate 2-D sites counter-clockwise by angle_deg about centre (thesis 5.2.2, 5.3.2)."""
     if sites.shape[1] != 2:

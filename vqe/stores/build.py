@@ -20,6 +20,7 @@ from vqe.kernels.stores import (
     rehash,
 )
 from vqe.result import ORIGIN_ARRANGED, ORIGIN_CELL, Snapshot
+from vqe.stores.arrangements import lattice_of
 from vqe.stores.index import (
     GRID_MAX_DIM,
     MAX_BUCKETS,
@@ -72,12 +73,15 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
         cstart, cand = candidate_lists(sites, g)
     else:
         g, cstart, cand = built
+    # the lattice the sites form, if they do (lo, inv_w, n as a Q-Table's; else n = 0)
+    lattice = lattice_of(sites)
+    lat_lo, lat_inv_w, lat_n = (np.zeros(dim), np.zeros(dim), 0) if lattice is None else lattice
     # empty_fields(dim, n_actions) for the fields a VQE set does not use, in field order
     return StoreArrays(
         kind=KIND_SITES, count=np.array([count], dtype=np.int64),
         q=np.zeros((count if with_q else 0, n_actions)),
-        visits=np.zeros(count, dtype=np.int64), lo=np.zeros(dim), inv_w=np.zeros(dim),
-        n=np.zeros(1, dtype=np.int64), keys=np.zeros((0, dim), dtype=np.int16),
+        visits=np.zeros(count, dtype=np.int64), lo=lat_lo, inv_w=lat_inv_w,
+        n=np.array([lat_n], dtype=np.int64), keys=np.zeros((0, dim), dtype=np.int16),
         table=np.zeros(1, dtype=np.int64), sites=sites.copy(),
         origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
         stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
