@@ -125,10 +125,13 @@ def main(argv=None) -> int:
             for name, value in result["adaptive_ratio"]["paired"].items():
                 print(f"{name:18s} {value:8.3f} of its fixed store (paired; target >= 0.5)",
                       flush=True)
-        overhead = optional("vqe.sweep.bench", "overhead")
-        if overhead is not None:
-            result["sweep_overhead"] = overhead()
-            print(f"sweep overhead     {result['sweep_overhead']}", flush=True)
+        sweep = optional("vqe.sweep.bench", "measure")
+        if sweep is not None:
+            result["sweep"] = sweep()  # its numbers, the VM's steal time among them
+            result["sweep_overhead"] = result["sweep"]["ratio"]
+            print(f"sweep overhead     {result['sweep_overhead']} (without the VM's steal "
+                  f"time, {result['sweep']['steal_fraction']} of the cores: "
+                  f"{result['sweep']['ratio_without_steal']})", flush=True)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(".tmp")

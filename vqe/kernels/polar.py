@@ -17,9 +17,10 @@ The shortcut decides a cell only when the observation is farther than a margin f
 boundary (``U_MARGIN`` cell widths in x0, ``P_MARGIN`` in pseudo-angle, which moves by at most
 one unit per radian), and the exact path (atan2, the observation, the store's own lookup) runs
 otherwise: in a turn after a relocation (whose heading the loop has no cos and sin for), and in
-about 1e-7 of the others. The margins are 10^6 times the rounding of either computation
+about 2e-7 of the others. The margins are 10^6 times the rounding of either computation
 (~1e-15 of a cell, ~1e-15 rad), so both give the same row, bit for bit. In Model I on the 20 x
-20 VQE lattice this took a turn from 5.0 to 9.5 M turns/s (thesis 5.2's Model I runs on lattices).
+20 VQE lattice this took a turn from 5.0 to 9.5 M turns/s (the lattices of ch5_m1_noise at
+noise 0, and the fixed references of ch6_m1_addition and ch7_integration).
 """
 
 from __future__ import annotations

@@ -17,6 +17,10 @@ overhead); MLflow's store creation for the new results_dir is inside the measure
 point) does not depend on what else the machine runs; the wall-clock ratio does: on a machine
 shared with other work, read both, with ``load_average``. ``ratio_cpu_bound`` = (trial CPU +
 driver CPU) / trial CPU is the ratio the sweep would reach with the cores to itself.
+``steal_fraction`` is the share of the machine's CPU time a hypervisor gave to other guests
+during the sweep (Linux /proc/stat; 30-34 % on this 2-core VM with both cores busy, against
+0-1 % with one), and ``ratio_without_steal`` the ratio against the core time left, ratio x
+(1 - steal_fraction).
 Defaults: 300 points x 2 trials of 10^7 turns (about 0.5-0.7 s of CPU a trial here).
 """
 
@@ -30,6 +34,26 @@ from pathlib import Path
 from vqe.config import RunConfig
 from vqe.sweep.driver import run_sweep
 from vqe.sweep.points import Point
+
+
+def cpu_ticks(path: str = "/proc/stat") -> list[int] | None:
+    """The machine's CPU time so far, all cores, in clock ticks: user, nice, system, idle,
+    iowait, irq, softirq, steal (Linux's /proc/stat); None where there is no such file."""
+    try:
+        with open(path) as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    return [int(v) for v in fields[1:9]] if fields and fields[0] == "cpu" else None
+
+
+def steal_fraction(before: list[int] | None, after: list[int] | None) -> float | None:
+    """Share of the CPU time between two :func:`cpu_ticks` readings that the hypervisor gave
+    to other guests (steal), in [0, 1]; None without readings."""
+    if before is None or after is None:
+        return None
+    total = sum(after) - sum(before)
+    return (after[7] - before[7]) / total if total > 0 else 0.0
 
 
 def _points(results_dir: str, n: int, trials: int, episodes: int, turns: int, first_seed=0):
@@ -50,9 +74,10 @@ def measure(points: int = 300, trials: int = 2, episodes: int = 5, turns: int = 
         warm = _points(str(Path(tmp, "warm")), 4, 1, 1, 1000, first_seed=10**6)
         run_sweep(warm, backend=backend, n_jobs=n_jobs, tracking=tracking)
         pts = _points(str(Path(tmp, "results")), points, trials, episodes, turns)
-        start, cpu = time.perf_counter(), time.process_time()
+        start, cpu, ticks = time.perf_counter(), time.process_time(), cpu_ticks()
         summary = run_sweep(pts, backend=backend, n_jobs=n_jobs, tracking=tracking)
         wall, driver_cpu = time.perf_counter() - start, time.process_time() - cpu
+        steal = steal_fraction(ticks, cpu_ticks())
     if not summary.success:
         raise RuntimeError("benchmark sweep failed: " + "; ".join(summary.lines()))
     ideal = summary.cpu_seconds / summary.workers
@@ -70,13 +95,12 @@ def measure(points: int = 300, trials: int = 2, episodes: int = 5, turns: int = 
         "driver_cpu_ms_per_point": round(1000 * driver_cpu / points, 2),
         # the ratio if the cores ran nothing but this sweep, perfectly packed
         "ratio_cpu_bound": round((summary.cpu_seconds + driver_cpu) / summary.cpu_seconds, 4),
+        # a VM's hypervisor may take a share of the cores (steal): the ratio against the
+        # core time the sweep was given, wall x workers x (1 - steal)
+        "steal_fraction": None if steal is None else round(steal, 4),
+        "ratio_without_steal": None if steal is None else round(wall / ideal * (1 - steal), 4),
         "load_average": round(os.getloadavg()[0], 2),
     }
-
-
-def overhead(**kwargs) -> float:
-    """wall / (sum of trial compute seconds / workers) of the benchmark sweep (target <= 1.2)."""
-    return measure(**kwargs)["ratio"]
 
 
 if __name__ == "__main__":
