@@ -1,5 +1,5 @@
-"""Model I's polar shortcut (vqe.kernels.polar): lattice rows without atan2, equal to the exact
-path's bit for bit, near every cell boundary too."""
+"""The polar shortcut (vqe.kernels.polar): lattice rows without atan2 in Model I and the bait
+world, equal to the exact path's bit for bit, near every cell boundary too."""
 
 import math
 
@@ -61,8 +61,8 @@ def test_polar_table_of_four_cells_by_hand():
         assert bound[k] == np.inf and below[k] == cell
 
 
-def _runner(store: StoreConfig, **env):
-    cfg = RunConfig(env=EnvConfig(name="model1", n_actions=3, **env), store=store,
+def _runner(store: StoreConfig, world="model1", **env):
+    cfg = RunConfig(env=EnvConfig(name=world, n_actions=3, **env), store=store,
                     learner=LearnerConfig(epsilon=0.0))
     runner = TrialRunner(cfg, 0)
     runner.store.q[:, :] = 0.0
@@ -73,9 +73,10 @@ def _runner(store: StoreConfig, **env):
 def _one_turn(runner, store, start, traced):
     """Row after one straight turn from start = (x, y, heading); the trace's s' if traced."""
     w = runner.world
-    st = store._replace(q=store.q.copy(), visits=store.visits.copy())
-    trace = (np.zeros((1, 2)), np.zeros((1, 2)), np.zeros(1, np.int64), np.zeros(1, np.int8),
-             np.zeros(1, np.int64)) if traced else runner._no_trace
+    st = store._replace(**{f: v.copy() for f, v in store._asdict().items()
+                           if isinstance(v, np.ndarray)})  # Q-Block adds cells
+    trace = (np.zeros((1, w.dim)), np.zeros((1, w.dim)), np.zeros(1, np.int64),
+             np.zeros(1, np.int8), np.zeros(1, np.int64)) if traced else runner._no_trace
     clock = np.array([0, 0], dtype=np.int64)
     turns = kernel(w.kind, st.kind, w.dim, w.n_actions)
     turns(1, w.kind, w.wp, w.geo, runner.lp, runner.policy, *st, runner.rng.copy(),
@@ -83,33 +84,45 @@ def _one_turn(runner, store, start, traced):
     return int(clock[1]), trace[1][0] if traced else None
 
 
-def _starts_near_boundaries(runner, store, rng):
-    """Starts whose straight move ends near a cell boundary of the distance (within the
-    arena), of the relative angle, or of both, at relative offsets from 0 to 1e-8 (the
-    rounding of the move: ~1e-15)."""
+def _starts_near_boundaries(runner, store, rng, bait_index=0):
+    """Starts whose straight move ends near a cell boundary of one bait's distance, of its
+    relative angle, or of both, at relative offsets from 0 to 1e-8 (the rounding of the move:
+    ~1e-15), the ends inside the arena."""
     w = runner.world
     norm, step, arena = w.wp[W_NORM], w.wp[W_STEP], w.wp[W_ARENA]
     centres = np.empty_like(w.geo)
-    set_centres(w.wp, w.geo, 1, centres)  # where the bait is after the turn
-    bait = centres[0]
-    n, lo, inv_w = int(store.n[0]), store.lo, store.inv_w
+    set_centres(w.wp, w.geo, 1, centres)  # where the baits are after the turn
+    bait = centres[bait_index]
+    n, d = int(store.n[0]), 2 * bait_index
+    lo, inv_w = store.lo[d: d + 2], store.inv_w[d: d + 2]
     offsets = [0.0, 1e-15, -1e-15, 1e-12, -1e-12, 3e-10, -3e-10, 9e-10, -9e-10, 2e-9, -2e-9,
                1e-8, -1e-8]
-    radii = [r for r in (norm * (lo[0] + k / inv_w[0]) for k in range(1, n))
-             if r < 0.9 * arena - np.abs(bait).max()]  # ends inside the arena
+    radii = [norm * (lo[0] + k / inv_w[0]) for k in range(1, n)]
     angles = [2.0 * math.pi * (lo[1] + k / inv_w[1]) - math.pi for k in range(0, n + 1)]
+
+    def end_at(r, rel, heading):  # the end at distance r from the bait, relative angle rel
+        return bait - r * np.array([math.cos(heading + rel), math.sin(heading + rel)])
+
+    def inside(end):
+        return bool(np.all(np.abs(end) < 0.95 * arena))
+
     starts = []
     for _ in range(3):
-        heading = rng.uniform(0.0, 360.0)
+        h = math.radians(rng.uniform(0.0, 360.0))
+        # (radius, relative angle, offset applies to: 0 radius, 1 angle, 2 both)
+        # (one placement inside the arena per boundary, where there is one)
+        targets = [next(((r, rel, 0) for rel in rng.uniform(-math.pi, math.pi, 40)
+                         if inside(end_at(r, rel, h))), None) for r in radii]
+        targets += [next(((r, a, 1) for r in rng.uniform(10.0, 90.0, 40)
+                          if inside(end_at(r, a, h))), None) for a in angles]
+        targets += [(r, a, 2) for r in radii[:2] for a in angles[1:-1]
+                    if inside(end_at(r, a, h))]
+        targets = [tg for tg in targets if tg is not None]
         for eps in offsets:
-            for r, rel in ([(r * (1 + eps), rng.uniform(-math.pi, math.pi)) for r in radii]
-                           + [(rng.uniform(10.0, 90.0), a + eps) for a in angles]
-                           + [(radii[-1] * (1 + eps), angles[n // 2] + eps)]):
-                direction = math.radians(heading) + rel  # of bait - end
-                end = bait - r * np.array([math.cos(direction), math.sin(direction)])
-                h = math.radians(heading)
+            for r, rel, which in targets:
+                end = end_at(r * (1 + eps) if which != 1 else r, rel + eps if which else rel, h)
                 starts.append((end[0] - step * math.cos(h), end[1] - step * math.sin(h),
-                               heading))
+                               math.degrees(h)))
     return starts
 
 
@@ -119,15 +132,20 @@ def _starts_near_boundaries(runner, store, rng):
     (StoreConfig(name="vqe", n=8), {"moving": True}),
     (StoreConfig(name="lattice", n=7), {}),
     (StoreConfig(name="lattice", n=20), {"turn_angle": 45.0}),
+    (StoreConfig(name="qblock", n=11), {}),
+    (StoreConfig(name="lattice", n=6), {"world": "baitworld", "n_baits": 2}),
+    (StoreConfig(name="vqe", n=4), {"world": "baitworld", "n_baits": 2}),
+    (StoreConfig(name="qblock", n=10), {"world": "baitworld", "n_baits": 3}),
 ])
 def test_shortcut_rows_equal_the_exact_path_near_every_boundary(store, env):
     """An untraced turn takes the shortcut; a traced one computes the observation (atan2) and
     looks it up: both give the same row from starts whose moves end on, and 1e-15 to 1e-8
-    from, the lattice's cell boundaries."""
+    from, the lattice's cell boundaries of each bait in turn."""
     runner = _runner(store, **env)
     st = runner.store
     assert int(st.n[0]) == store.n  # the VQE lattice is known as one
-    starts = _starts_near_boundaries(runner, st, np.random.default_rng(store.n))
+    starts = [s for b in range(runner.world.geo.shape[0])
+              for s in _starts_near_boundaries(runner, st, np.random.default_rng(store.n), b)]
     near = 0
     for start in starts:
         fast, _ = _one_turn(runner, st, start, traced=False)
@@ -151,3 +169,16 @@ def test_the_shortcut_is_what_an_untraced_turn_uses():
     assert all(_one_turn(runner, wrong, s, True)[0] == _one_turn(runner, st, s, True)[0]
                for s in starts)
 
+
+
+def test_angle_dimensions_with_their_own_geometry_take_the_exact_path():
+    """One table serves every bait's angle: a store whose second angle dimension is cut
+    otherwise gets the exact path (same rows traced and untraced)."""
+    runner = _runner(StoreConfig(name="lattice", n=6), world="baitworld", n_baits=2)
+    st = runner.store
+    inv_w = st.inv_w.copy()
+    inv_w[3] *= 1.01
+    odd = st._replace(inv_w=inv_w)
+    starts = _starts_near_boundaries(runner, st, np.random.default_rng(2), 1)[:300]
+    assert all(_one_turn(runner, odd, s, False)[0] == _one_turn(runner, odd, s, True)[0]
+               for s in starts)

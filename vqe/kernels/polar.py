@@ -1,26 +1,29 @@
-"""Model I's lattice cell without atan2: the polar shortcut of the turn loop.
+"""Lattice cells without atan2 in Model I and the bait world: the polar shortcut of the turn loop.
 
-Model I's observation of one bait (SPEC 3.2) is x0 = |d| / norm and x1 = (the angle of d
+The observation of bait k (SPEC 3.2) is x_2k = |d| / norm and x_2k+1 = (the angle of d
 relative to the heading + 180 degrees) / 360, d = bait - agent. On a lattice store (the Q-Table,
-or a VQE set whose sites form an n x n lattice, ``vqe.stores.arrangements.lattice_of``) the row
-is a product of one cell per dimension, and each cell only needs to know on which side of the
-cell boundaries the observation falls:
+Q-Block, or a VQE set whose sites are the cell centres of an n^D lattice,
+``vqe.stores.arrangements.lattice_of``) the row follows from one cell per dimension, and each
+cell only needs to know on which side of the cell boundaries the observation falls:
 
-- x0: u0 = (sqrt(|d|^2) / norm - lo0) n / w0 in cell units; boundaries are the integers.
-- x1: the boundaries x1 = lo1 + k w1 are directions relative to the heading. d rotated by minus
+- distance: u = (sqrt(|d|^2) / norm - lo) n / w in cell units; boundaries are the integers.
+- angle: the boundaries lo + k w / n are directions relative to the heading. d rotated by minus
   the heading (with the heading's cos and sin, which the move has just computed) has the same
   relative angle, and a monotone stand-in for its angle, the pseudo-angle (:func:`pseudo_angle`,
   one division), is compared with the boundaries' pseudo-angles, looked up in a table of
-  ``POLAR_BINS`` equal bins (:func:`polar_table`; at most one boundary a bin).
+  ``POLAR_BINS`` equal bins (:func:`polar_table`; at most one boundary a bin; one table for
+  all baits, whose angle dimensions share one geometry on these stores).
 
 The shortcut decides a cell only when the observation is farther than a margin from every
-boundary (``U_MARGIN`` cell widths in x0, ``P_MARGIN`` in pseudo-angle, which moves by at most
-one unit per radian), and the exact path (atan2, the observation, the store's own lookup) runs
-otherwise: in a turn after a relocation (whose heading the loop has no cos and sin for), and in
-about 2e-7 of the others. The margins are 10^6 times the rounding of either computation
-(~1e-15 of a cell, ~1e-15 rad), so both give the same row, bit for bit. In Model I on the 20 x
-20 VQE lattice this took a turn from 5.0 to 9.5 M turns/s (the lattices of ch5_m1_noise at
-noise 0, and the fixed references of ch6_m1_addition and ch7_integration).
+boundary (``U_MARGIN`` cell widths in distance, ``P_MARGIN`` in pseudo-angle, which moves by at
+most one unit per radian), and the exact path (atan2, the observation, the store's own lookup)
+runs otherwise: in a turn after a relocation (whose heading the loop has no cos and sin for),
+when any bait's cell is that close to an edge (about 2e-7 of the other turns a bait), and in
+traced turns. The margins are 10^6 times the rounding of either computation (~1e-15 of a
+cell, ~1e-15 rad), so both give the same row, bit for bit. Interleaved A/B, M turns/s: Model
+I's 20 x 20 VQE lattice 5.0 -> 9.5 (ch5_m1_noise at noise 0, the fixed references of
+ch6_m1_addition and ch7_integration), the 4-D bait world's 15 x 15 Q-Table 4.4 -> 7.3
+(ch4_lattice), the 40-D bait world's Q-Block 0.57 -> 0.87 (ch2_qblock).
 """
 
 from __future__ import annotations

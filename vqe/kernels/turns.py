@@ -7,7 +7,9 @@ relocated and observes again. Draws from the trial's xoshiro256** stream, per tu
 action selection (1 draw; epsilon-greedy's random branch a 2nd), step length (Model I with
 random steps), Q values of a row created for s' (one per action), relocation (2 per try, then
 the heading in Model I), Q values of a row created after relocation. ``vqe.twin`` is this loop
-in plain Python, draw for draw.
+in plain Python, draw for draw. On lattice stores in Model I and the bait world, an untraced
+turn finds the cells of s' without computing the observation (``vqe.kernels.polar``), with
+the same result.
 
 How it is compiled: the loop is compiled once per (world, store kind) pair (``kernel``), with
 both as constants, so the branches of the other worlds and stores are compiled away and Model
@@ -245,11 +247,15 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         memo = np.full((16, 3), np.nan)  # (heading, cos, sin) by 30-degree sector
         cos_h = 1.0
         sin_h = 0.0
-        # Model I's lattice cell without atan2 (vqe.kernels.polar) after a move, when the
-        # store is a lattice (n_div > 0: the Q-Table, or a VQE set that forms one) and the
-        # observation is not traced
-        polar = (world == WORLD_BAITVIEW and dim == 2 and n_baits == 1 and not record
-                 and (kind == KIND_LATTICE or kind == KIND_SITES) and n_div > 0)
+        # lattice cells without atan2 (vqe.kernels.polar) after a move in Model I and the
+        # bait world, when the store is a lattice (n_div > 0: the Q-Table, Q-Block, or a VQE
+        # set that forms one) whose angle dimensions share one geometry, and the observation
+        # is not traced
+        polar = (world == WORLD_BAITVIEW and not record and n_div > 0
+                 and (kind == KIND_LATTICE or kind == KIND_QBLOCK or kind == KIND_SITES))
+        for k in range(1, n_baits):
+            if lo[2 * k + 1] != lo[1] or inv_w[2 * k + 1] != inv_w[1]:
+                polar = False
         p_bound = np.full(POLAR_BINS, np.nan)
         p_below = np.zeros(POLAR_BINS, dtype=np.int64)
         p_above = np.zeros(POLAR_BINS, dtype=np.int64)
@@ -363,28 +369,31 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         centres[0, 1] = wp[W_MOVING_RADIUS] * math.sin(angle)
                     moved = True
 
-            # ---- the polar shortcut (vqe.kernels.polar): the row from the cells of u0 and of
-            # the pseudo-angle of d turned by minus the heading, when clear of every boundary
-            nrow = -1
-            if polar and moved:
-                dx = centres[0, 0] - px
-                dy = centres[0, 1] - py
-                u0 = (math.sqrt(dx * dx + dy * dy) * inv_norm - lo[0]) * inv_w[0]
-                rx = dx * cos_h + dy * sin_h
-                ry = dy * cos_h - dx * sin_h
-                p = pseudo_angle(rx, ry)
-                if p >= -2.0:  # not NaN (the agent on the bait's centre)
+            # ---- the polar shortcut (vqe.kernels.polar): each bait's cells from u0 and from the
+            # pseudo-angle of d turned by minus the heading, when clear of every boundary
+            clear = polar and moved
+            if clear:
+                for k in range(n_baits):
+                    dx = centres[k, 0] - px
+                    dy = centres[k, 1] - py
+                    u0 = (math.sqrt(dx * dx + dy * dy) * inv_norm - lo[2 * k]) * inv_w[2 * k]
+                    p = pseudo_angle(dx * cos_h + dy * sin_h, dy * cos_h - dx * sin_h)
+                    edge = math.floor(u0 + 0.5)
+                    if not (p >= -2.0  # not NaN (the agent on the bait's centre)
+                            and (abs(u0 - edge) > U_MARGIN or edge < 1.0
+                                 or edge > n_div - 1)):
+                        clear = False
+                        break
                     b = min(np.uint64((p + 2.0) * p_scale), np.uint64(POLAR_BINS - 1))
                     gap = p - p_bound[b]
-                    c1 = p_above[b] if gap >= 0.0 else p_below[b]
-                    edge = math.floor(u0 + 0.5)
-                    if abs(gap) >= P_MARGIN and (abs(u0 - edge) > U_MARGIN or edge < 1.0
-                                                 or edge > n_div - 1):
-                        c0 = min(max(int(math.floor(u0)), 0), n_div - 1)
-                        nrow = c0 + n_div * c1
+                    if not abs(gap) >= P_MARGIN:
+                        clear = False
+                        break
+                    coord[2 * k] = min(max(int(math.floor(u0)), 0), n_div - 1)
+                    coord[2 * k + 1] = p_above[b] if gap >= 0.0 else p_below[b]
             # ---- observe (SPEC 3.2, as _observe); value store: observation x -> row (SPEC 4)
-            if nrow >= 0:
-                pass  # the polar shortcut found the row
+            if clear:
+                pass  # the polar shortcut found the cells
             elif world == WORLD_BUGPOS:
                 x[0] = px
                 x[1] = py
@@ -396,17 +405,16 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     theta = math.atan2(dy, dx) / _DEG - ph
                     x[2 * k + 1] = mod360(theta + 180.0) / 360.0
             created = False
-            if nrow >= 0:
-                pass
-            elif kind == KIND_LATTICE or kind == KIND_QBLOCK:
+            nrow = -1
+            if kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
                 # lattice cell, dim 0 fastest; truncation equals floor here (negative values
-                # clamp to 0 either way)
+                # clamp to 0 either way); a VQE set that forms a lattice numbers its sites so
                 nrow = 0
                 mult = 1
                 for d in range(dim):
-                    c = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
-                    coord[d] = c
-                    nrow += c * mult
+                    if not clear:
+                        coord[d] = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
+                    nrow += coord[d] * mult
                     mult *= n_div
                 if kind == KIND_QBLOCK:
                     # Q-Block: open addressing, linear probing; a new cell appends a row

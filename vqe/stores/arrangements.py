@@ -29,7 +29,7 @@ def lattice_of(sites: np.ndarray) -> tuple[np.ndarray, np.ndarray, int] | None:
     """The lattice the sites are the cell centres of, the inverse of :func:`lattice_sites`:
     (lo, cells per unit 1 / width, n) when the S sites are, in order, the centres of an n^D
     grid (n >= 2, S = n^D, dimension 0 fastest) to within LATTICE_TOLERANCE of a cell width;
-    None for any other set. The turn loop then finds a cell arithmetically (Model I's polar
+    None for any other set. The turn loop then finds a cell arithmetically (the polar
     shortcut, ``vqe.kernels.polar``): a site's nearest points are its cell."""
     sites = np.asarray(sites, dtype=np.float64)
     count, dim = sites.shape
