@@ -16,8 +16,10 @@ seconds of its episodes as the trial records them (``clock="wall"``). The
 four cases run back to back, ``repeats`` times, after a short run of each compiles everything;
 each rate is the median over the repeats, and :func:`ratios` divides each adaptive rate by its
 reference's (:func:`paired_ratios`: the median of the rounds' own ratios). The target is a
-ratio >= 0.5. Timings are noisy on a shared machine: compare ratios from one call, not rates
-across calls.
+ratio >= 0.5. The Model I reference, a lattice, takes the turn loop's polar shortcut
+(``vqe.kernels.polar``); the adaptive trial cannot (its turns are traced, its sets are not
+lattices), and its ratio fell from about 0.58 to 0.33 when the shortcut came (e500c28).
+Timings are noisy on a shared machine: compare ratios from one call, not rates across calls.
 
 ``python -m vqe.adapt.bench [--episodes 10] [--turns 100000] [--repeats 3] [--clock process]``
 prints the rates and both ratios as JSON.

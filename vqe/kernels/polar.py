@@ -1,4 +1,4 @@
-"""Lattice cells without atan2 in Model I and the bait world: the polar shortcut of the turn loop.
+"""Lattice cells without atan2 in Model I and the bait world: the turn loop's polar shortcut.
 
 The observation of bait k (SPEC 3.2) is x_2k = |d| / norm and x_2k+1 = (the angle of d
 relative to the heading + 180 degrees) / 360, d = bait - agent. On a lattice store (the Q-Table,
@@ -18,9 +18,11 @@ The shortcut decides a cell only when the observation is farther than a margin f
 boundary (``U_MARGIN`` cell widths in distance, ``P_MARGIN`` in pseudo-angle, which moves by at
 most one unit per radian), and the exact path (atan2, the observation, the store's own lookup)
 runs otherwise: in a turn after a relocation (whose heading the loop has no cos and sin for),
-when any bait's cell is that close to an edge (about 2e-7 of the other turns a bait), and in
-traced turns. The margins are 10^6 times the rounding of either computation (~1e-15 of a
-cell, ~1e-15 rad), so both give the same row, bit for bit. Interleaved A/B, M turns/s: Model
+when any bait's cell is that close to an edge (measured: 1 in 2 10^6 turns on Model I's 20
+x 20 lattice, none in 2 10^6 on the 4-D and 2 10^5 on the 40-D bait world; relocations are
+2-5 % of the turns), and in traced turns. The margins are 10^6 times the rounding of either
+computation (~1e-15 of a cell, ~1e-15 rad), so both give the same row, bit for bit.
+Interleaved A/B, M turns/s: Model
 I's 20 x 20 VQE lattice 5.0 -> 9.5 (ch5_m1_noise at noise 0, the fixed references of
 ch6_m1_addition and ch7_integration), the 4-D bait world's 15 x 15 Q-Table 4.4 -> 7.3
 (ch4_lattice), the 40-D bait world's Q-Block 0.57 -> 0.87 (ch2_qblock).
