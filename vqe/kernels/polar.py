@@ -22,10 +22,9 @@ when any bait's cell is that close to an edge (measured: 1 in 2 10^6 turns on Mo
 x 20 lattice, none in 2 10^6 on the 4-D and 2 10^5 on the 40-D bait world; relocations are
 2-5 % of the turns), and in traced turns. The margins are 10^6 times the rounding of either
 computation (~1e-15 of a cell, ~1e-15 rad), so both give the same row, bit for bit.
-Interleaved A/B, M turns/s: Model
-I's 20 x 20 VQE lattice 5.0 -> 9.5 (ch5_m1_noise at noise 0, the fixed references of
-ch6_m1_addition and ch7_integration), the 4-D bait world's 15 x 15 Q-Table 4.4 -> 7.3
-(ch4_lattice), the 40-D bait world's Q-Block 0.57 -> 0.87 (ch2_qblock).
+Interleaved A/B, M turns/s: Model I's 20 x 20 VQE lattice 5.0 -> 9.5 (ch5_m1_noise at noise 0,
+the fixed references of ch6_m1_addition and ch7_integration), the 4-D bait world's 15 x 15
+Q-Table 4.4 -> 7.3 (ch4_lattice), the 40-D bait world's Q-Block 0.57 -> 0.87 (ch2_qblock).
 """
 
 from __future__ import annotations
@@ -37,7 +36,7 @@ from numba import njit
 
 POLAR_BINS = 256  # equal bins of the pseudo-angle's range (-2, 2]
 P_MARGIN = 1e-9  # pseudo-angle units (<= 1 per radian)
-U_MARGIN = 1e-7  # cell widths of x0
+U_MARGIN = 1e-7  # cell widths of a distance dimension
 _PROBE = 1e-7  # pseudo-angle offset at which a bin's cells are read, either side of its boundary
 
 

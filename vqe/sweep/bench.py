@@ -18,7 +18,7 @@ point) does not depend on what else the machine runs; the wall-clock ratio does:
 shared with other work, read both, with ``load_average``. ``ratio_cpu_bound`` = (trial CPU +
 driver CPU) / trial CPU is the ratio the sweep would reach with the cores to itself.
 ``steal_fraction`` is the share of the machine's CPU time a hypervisor gave to other guests
-during the sweep (Linux /proc/stat; 30-34 % on this 2-core VM with both cores busy, against
+during the sweep (Linux /proc/stat; 8-48 % on this 2-core VM with both cores busy, against
 0-1 % with one), and ``ratio_without_steal`` the ratio against the core time left, ratio x
 (1 - steal_fraction).
 Defaults: 300 points x 2 trials of 10^7 turns (about 0.5-0.7 s of CPU a trial here).
