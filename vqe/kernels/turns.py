@@ -256,9 +256,10 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         for k in range(1, n_baits):
             if lo[2 * k + 1] != lo[1] or inv_w[2 * k + 1] != inv_w[1]:
                 polar = False
-        p_bound = np.full(POLAR_BINS, np.nan)
-        p_below = np.zeros(POLAR_BINS, dtype=np.int64)
-        p_above = np.zeros(POLAR_BINS, dtype=np.int64)
+        bins = POLAR_BINS if polar else 1  # (the adaptive methods call in chunks of ~1000 turns)
+        p_bound = np.full(bins, np.nan)
+        p_below = np.zeros(bins, dtype=np.int64)
+        p_above = np.zeros(bins, dtype=np.int64)
         if polar:
             polar_table(lo[1], inv_w[1], n_div, p_bound, p_below, p_above)
         p_scale = POLAR_BINS / 4.0

@@ -73,21 +73,18 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
         cstart, cand = candidate_lists(sites, g)
     else:
         g, cstart, cand = built
-    # the lattice the sites form, if they do (lo, inv_w, n as a Q-Table's; else n = 0)
+    a = empty_fields(dim, n_actions)
+    a.update(count=np.array([count], dtype=np.int64),
+             q=np.zeros((count if with_q else 0, n_actions)),
+             visits=np.zeros(count, dtype=np.int64), sites=sites.copy(),
+             origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
+             stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
+             glo=g.glo, gh=g.gh, ginv=g.ginv, gdims=g.gdims, gstride=g.gstride,
+             cstart=cstart, cand=cand, params=np.array([0.0, q_init]))
     lattice = lattice_of(sites)
-    lat_lo, lat_inv_w, lat_n = (np.zeros(dim), np.zeros(dim), 0) if lattice is None else lattice
-    # empty_fields(dim, n_actions) for the fields a VQE set does not use, in field order
-    return StoreArrays(
-        kind=KIND_SITES, count=np.array([count], dtype=np.int64),
-        q=np.zeros((count if with_q else 0, n_actions)),
-        visits=np.zeros(count, dtype=np.int64), lo=lat_lo, inv_w=lat_inv_w,
-        n=np.array([lat_n], dtype=np.int64), keys=np.zeros((0, dim), dtype=np.int16),
-        table=np.zeros(1, dtype=np.int64), sites=sites.copy(),
-        origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
-        stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
-        glo=g.glo, gh=g.gh, ginv=g.ginv, gdims=g.gdims, gstride=g.gstride, cstart=cstart,
-        cand=cand, fill=np.zeros(1, dtype=np.int64),
-        params=np.array([0.0, q_init]))
+    if lattice is not None:  # the lattice the sites form: lo, inv_w, n as a Q-Table's (else n = 0)
+        a.update(lo=lattice[0], inv_w=lattice[1], n=np.array([lattice[2]], dtype=np.int64))
+    return StoreArrays(kind=KIND_SITES, **a)
 
 
 def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,
