@@ -7,6 +7,8 @@ trial, ``python -m vqe`` (Hydra) for runs and sweeps, and the Gymnasium environm
 
 from __future__ import annotations
 
+import vqe.kernels  # noqa: F401 - numba's cache set up before any compiled function exists
+
 __version__ = "0.1.0"
 
 

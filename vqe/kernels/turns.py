@@ -14,11 +14,18 @@ the same result.
 How it is compiled: the loop is compiled once per (world, store kind) pair (``kernel``), with
 both as constants, so the branches of the other worlds and stores are compiled away and Model
 II's 2-D observation is unrolled; the agent's position, the random state and the counters live
-in local scalars during the call. Every step of a turn is written out in the loop: numba wraps
-a function call, even an ``inline="always"`` one, in reference-count updates of each array it
-is handed (atomic, ~5 ns each here; they took 40 % of a Model II turn when the steps were
-inline functions), so only the rare steps (relocation, a new row, softmax / roulette) are
-functions.
+in local scalars during the call. Each such specialisation is its own function to numba, with
+its own name (``loop_name``): numba names a compiled function's machine-code symbol after its
+qualified name and a per-process compile counter, so closures of one factory that shared a
+name could share a symbol across processes, and a cached caller (``run_site_turns``, inlined
+into ``vqe.adapt.fast.drive``) linked to one of them could run another (docs/design.md,
+"Compiled code and its cache"). Every loop checks on entry that it is called for the world,
+store kind, dimensions and actions it was compiled for.
+
+Every step of a turn is written out in the loop: numba wraps a function call, even an
+``inline="always"`` one, in reference-count updates of each array it is handed (atomic, ~5 ns
+each here; they took 40 % of a Model II turn when the steps were inline functions), so only
+the rare steps (relocation, a new row, softmax / roulette) are functions.
 
 Arguments of every entry (the ``kernel(world, kind)`` loops, ``run_site_turns``): ``n``
 turns to run; ``world`` WORLD_BUGPOS | WORLD_BAITVIEW; ``wp`` world parameters (layouts
@@ -198,22 +205,45 @@ def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
 
 
 # ---------------------------------------------------------------- the loop
+WORLD_NAMES = {WORLD_BUGPOS: "bugpos", WORLD_BAITVIEW: "baitview"}
+KIND_NAMES = {KIND_LATTICE: "lattice", KIND_QBLOCK: "qblock", KIND_SITES: "sites",
+              KIND_RADIUS: "radius"}
+
+
+def loop_name(world, kind, fixed_dim=0, fixed_actions=0):
+    """The name of one specialisation, e.g. ``turns_bugpos_sites_d2_a4`` (``d0`` / ``a0``: any
+    number of dimensions / actions). Distinct for every specialisation: numba keys a function's
+    cache files and its machine-code symbol on this name."""
+    return f"turns_{WORLD_NAMES[world]}_{KIND_NAMES[kind]}_d{fixed_dim}_a{fixed_actions}"
+
+
 def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
     """The turn loop for one (world, store kind), both constants of the compiled code, and
     with ``fixed_dim`` > 0 for observations of that many dimensions only, ``fixed_actions`` > 0
-    for that many actions only (their loops unrolled).
+    for that many actions only (their loops unrolled). The function gets the name
+    ``loop_name(...)`` before numba sees it (see the module docstring).
     """
+    name = loop_name(world, kind, fixed_dim, fixed_actions)
+    wrong_call = f"{name}: called for another world or store kind"
+    wrong_dim = f"{name}: called for another number of observation dimensions"
+    wrong_actions = f"{name}: called for another number of actions"
 
-    @njit(cache=True)
     def turns(n, world_, wp, geo, lp, policy,
               kind_, count, q, visits, lo, inv_w, nlat, keys, table, sites, origin, stage,
               glo, gh, ginv, gdims, gstride, cstart, cand, fill, params,
               rng, pos, clock, counts, tr_obs, tr_next, tr_act, tr_event, tr_row):
+        # every compile-time constant checked against the arguments: a mix-up is an error
+        if world_ != world or kind_ != kind:
+            raise ValueError(wrong_call)
+        if ((world == WORLD_BUGPOS and lo.shape[0] != 2)
+                or (fixed_dim > 0 and lo.shape[0] != fixed_dim)
+                or (world == WORLD_BAITVIEW and lo.shape[0] != 2 * geo.shape[0])):
+            raise ValueError(wrong_dim)
+        if fixed_actions > 0 and q.shape[1] != fixed_actions:
+            raise ValueError(wrong_actions)
         # a constant for Model II and a fixed_dim loop: the loops over dimensions are unrolled
         dim = 2 if world == WORLD_BUGPOS else (fixed_dim if fixed_dim > 0 else lo.shape[0])
         n_actions = fixed_actions if fixed_actions > 0 else q.shape[1]
-        if q.shape[1] != n_actions:
-            raise ValueError("turn loop compiled for another number of actions")
         arena = wp[W_ARENA]
         step_length = wp[W_STEP]
         alpha, gamma, epsilon, temperature = lp[0], lp[1], lp[2], lp[3]
@@ -523,25 +553,27 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         clock[1] = row
         return done
 
-    turns.__doc__ = (f"The turn loop for world {world}, store kind {kind}, dimensions "
-                     f"{fixed_dim or 'any'}, actions {fixed_actions or 'any'} (see the module).")
-    return turns
+    turns.__name__ = turns.__qualname__ = name
+    turns.__doc__ = (f"The turn loop for world {WORLD_NAMES[world]}, store kind "
+                     f"{KIND_NAMES[kind]}, dimensions {fixed_dim or 'any'}, actions "
+                     f"{fixed_actions or 'any'} (see the module).")
+    return njit(cache=True)(turns)
 
 
-_LOOPS = {(w, k): _compile_loop(w, k) for w in (WORLD_BUGPOS, WORLD_BAITVIEW)
-          for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS)}
-_BUGPOS_SITES = _LOOPS[(WORLD_BUGPOS, KIND_SITES)]
-_BAITVIEW_SITES = _LOOPS[(WORLD_BAITVIEW, KIND_SITES)]
-
-# Loops for the thesis's usual shapes, (world, kind, observation dimensions, actions), their
+# Every specialisation, by (world, kind, observation dimensions, actions), 0 meaning any: the
+# general loop of each (world, store kind), and loops for the thesis's usual shapes with their
 # loops over dimensions, baits and actions unrolled: Model II with 4 actions (Q-Table and VQE
 # sets: ~9 % faster), Model I's VQE sets (2-D, 3 actions: ~12 % for the dimensions), the bait
 # world with two baits and VQE with radius (4-D, thesis chapter 4: ~25 % for the dimensions).
-_SHAPED_LOOPS = {key: _compile_loop(*key) for key in (
+LOOPS = {key: _compile_loop(*key) for key in (
+    *((w, k, 0, 0) for w in (WORLD_BUGPOS, WORLD_BAITVIEW)
+      for k in (KIND_LATTICE, KIND_QBLOCK, KIND_SITES, KIND_RADIUS)),
     (WORLD_BUGPOS, KIND_LATTICE, 2, 4), (WORLD_BUGPOS, KIND_SITES, 2, 4),
     (WORLD_BAITVIEW, KIND_SITES, 2, 3), (WORLD_BAITVIEW, KIND_RADIUS, 4, 3))}
-_BUGPOS_SITES_4 = _SHAPED_LOOPS[(WORLD_BUGPOS, KIND_SITES, 2, 4)]
-_BAITVIEW_SITES_2D_3 = _SHAPED_LOOPS[(WORLD_BAITVIEW, KIND_SITES, 2, 3)]
+_BUGPOS_SITES = LOOPS[(WORLD_BUGPOS, KIND_SITES, 0, 0)]
+_BAITVIEW_SITES = LOOPS[(WORLD_BAITVIEW, KIND_SITES, 0, 0)]
+_BUGPOS_SITES_4 = LOOPS[(WORLD_BUGPOS, KIND_SITES, 2, 4)]
+_BAITVIEW_SITES_2D_3 = LOOPS[(WORLD_BAITVIEW, KIND_SITES, 2, 3)]
 
 
 def kernel(world: int, kind: int, dim: int = 0, n_actions: int = 0):
@@ -549,7 +581,7 @@ def kernel(world: int, kind: int, dim: int = 0, n_actions: int = 0):
     of ``dim`` dimensions and ``n_actions`` actions (arguments: the module docstring). Python
     callers use this: only the loops a process runs get compiled (once per machine, numba's
     cache)."""
-    return _SHAPED_LOOPS.get((world, kind, dim, n_actions)) or _LOOPS[(world, kind)]
+    return LOOPS.get((world, kind, dim, n_actions)) or LOOPS[(world, kind, 0, 0)]
 
 
 @njit(cache=True)
