@@ -117,14 +117,14 @@ def test_integration_merges_down_to_target_and_logs():
     empty = tuple(x[:0] for x in _approach_trace(rng, 1))
     assert ctrl.observe(empty, sites, q, origin, stage, turn=1000) is None  # not yet stable
     new = ctrl.observe(empty, sites, q, origin, stage, turn=2000)
-    assert new is not None and len(new) >= 20
+    assert new is not None and len(new) == 20  # one round: 10 pairs merged, down to the target
     assert np.count_nonzero(new.origin == ORIGIN_MERGED) == 30 - len(new)
     assert ctrl.rounds[0][1] == 30 - len(new) and ctrl.rounds[0][2] == 0.0  # same greedy
     cur = new
     for turn in range(3000, 20000, 1000):
         nxt = ctrl.observe(empty, cur.sites, cur.q, cur.origin, cur.stage, turn=turn)
         cur = nxt if nxt is not None else cur
-    assert len(cur) >= 20  # merged VQEs are not merged again: the floor holds
+    assert len(cur) == 20 and len(ctrl.rounds) == 1  # the floor holds: no round after it
     assert ctrl.observe(empty, cur.sites, cur.q, cur.origin, cur.stage, turn=10**6) is None
 
 

@@ -43,7 +43,7 @@ def test_integration_trial_merges_down_to_target():
     a = run_trial(cfg, 0)
     assert _same(a, run_trial(cfg, 0))
     assert a.extra["merged"].sum() > 0
-    assert a.episodes["n_states"][-1] >= 40
+    assert a.episodes["n_states"][-1] == 40 == a.extra["added"].sum() - a.extra["merged"].sum()
     assert np.any(a.snapshot.origin == ORIGIN_MERGED)
     over = a.extra["over_integration"]
     assert np.all((over[~np.isnan(over)] >= 0) & (over[~np.isnan(over)] <= 1))
