@@ -20,6 +20,8 @@ def test_within_one_plus_eps_of_the_nearest(dims, eps):
     exact = np.sqrt(d2.min(axis=1))
     found = np.sqrt(d2[np.arange(len(points)), got])
     assert np.all(found <= (1.0 + eps) * exact * (1 + 1e-12))
+    if eps == 2.0:  # the approximation is in use (an exact tree passes the bound too)
+        assert np.any(found > exact)
     if eps == 0.0:  # exact up to tie-breaking
         assert np.allclose(found, exact, rtol=1e-12, atol=0)
         want = KDTree().build(sites).query(points)
