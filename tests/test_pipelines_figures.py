@@ -1,6 +1,7 @@
 """Every chapter figure and partition picture is written, non-empty, from quick-budget records."""
 
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import pytest
@@ -8,21 +9,21 @@ import pytest
 from pipelines import partition, synthetic
 from pipelines.__main__ import main, run
 
-EXPECTED = {
-    "ch2": ["rewards_vs_dims", "time_vs_dims", "memory_vs_dims", "states_vs_dims"],
-    "ch3": ["query_time", "build_time", "memory", "recall"],
-    "ch4": ["fig4_9_rewards", "fig4_10_states", "fig4_11_rewards", "fig4_12_states",
-            "radius_sweep"],
-    "ch5": ["fig5_3_m1_noise", "fig5_10_m2_noise_sweep", "fig5_6_m1_rotation", "fig5_10_m2_noise",
+EXPECTED = MappingProxyType({
+    "ch2": ("rewards_vs_dims", "time_vs_dims", "memory_vs_dims", "states_vs_dims"),
+    "ch3": ("query_time", "build_time", "memory", "recall"),
+    "ch4": ("fig4_9_rewards", "fig4_10_states", "fig4_11_rewards", "fig4_12_states",
+            "radius_sweep"),
+    "ch5": ("fig5_3_m1_noise", "fig5_10_m2_noise_sweep", "fig5_6_m1_rotation", "fig5_10_m2_noise",
             "fig5_13_heatmap_n10", "fig5_14_heatmap_n20", "fig5_13_14_offset",
             "fig5_15_rotation360", "fig5_1_lattice", "fig5_2_jittered", "fig5_4_lattice20",
-            "fig5_5_rotated45", "fig5_8_lattice_m2", "fig5_9_jittered_m2"],
-    "ch6": ["fig6_11_N7", "fig6_12_N6", "fig6_13_N4", "fig6_14_N3", "fig6_23_stationary",
+            "fig5_5_rotated45", "fig5_8_lattice_m2", "fig5_9_jittered_m2"),
+    "ch6": ("fig6_11_N7", "fig6_12_N6", "fig6_13_N4", "fig6_14_N3", "fig6_23_stationary",
             "fig6_24_moving", "fig6_5_first_stage", "fig6_8_addition_final",
-            "fig6_17_addition_m1"],
-    "ch7": ["fig7_4_rewards", "fig7_4_states", "fig7_2_integration", "fig7_5_before_after"],
-}
-ALL = [(ch, name) for ch, names in EXPECTED.items() for name in names]
+            "fig6_17_addition_m1"),
+    "ch7": ("fig7_4_rewards", "fig7_4_states", "fig7_2_integration", "fig7_5_before_after"),
+})
+ALL = tuple((ch, name) for ch, names in EXPECTED.items() for name in names)
 
 
 @pytest.fixture(scope="module")
@@ -46,7 +47,7 @@ def test_figure_files_exist_and_name_their_source(results, drawn, chapter, name)
     for ext in ("png", "svg"):
         path = Path(results) / "figures" / chapter / f"{name}.{ext}"
         assert path.is_file() and path.stat().st_size > 5000, path
-    fig = next(f for f in drawn["figures"] if f.name == name)
+    fig = next(f for f in drawn["figures"] if (f.chapter, f.name) == (chapter, name))
     assert "experiment ch" in fig.caption and "budget quick" in fig.caption
     assert "trial" in fig.caption
 
