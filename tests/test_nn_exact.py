@@ -13,23 +13,11 @@ from vqe.nn.brute import BruteForce, nearest_numpy, sqdist_numpy
 DIMS = (2, 3, 4, 8, 16, 24, 40)
 
 
-def _grid_usable() -> str:
-    """'' when the project's grid index builds and answers here, else the reason."""
-    try:
-        make_method("grid").build(np.zeros((2, 2))).query(np.zeros((1, 2)))
-    except ImportError as err:
-        return f"vqe.stores.index not usable yet: {err}"
-    return ""
-
-
-EXACT = [name for name, cls in METHODS.items() if cls.exact]
-_GRID_SKIP = _grid_usable()
+EXACT = tuple(name for name, cls in METHODS.items() if cls.exact)
 
 
 def _methods():
-    for name in EXACT:
-        marks = [pytest.mark.skip(reason=_GRID_SKIP)] if name == "grid" and _GRID_SKIP else []
-        yield pytest.param(name, marks=marks, id=name)
+    return [pytest.param(name, id=name) for name in EXACT]
 
 
 def _assert_same(name, sites, points):
@@ -52,7 +40,7 @@ def test_kernel_matches_numpy_twin_bit_for_bit():
         assert np.array_equal(dist, ref[np.arange(len(points)), idx])  # same bits, same order
 
 
-@pytest.mark.parametrize("name", list(_methods()))
+@pytest.mark.parametrize("name", _methods())
 @pytest.mark.parametrize("dims", DIMS)
 def test_random_inputs(name, dims):
     rng = np.random.default_rng(100 + dims)
@@ -69,7 +57,7 @@ def _lattice(g, dims):
     return (idx + 0.5) / g
 
 
-@pytest.mark.parametrize("name", list(_methods()))
+@pytest.mark.parametrize("name", _methods())
 @pytest.mark.parametrize("dims", (2, 3, 4, 6))
 def test_lattice_queries_on_cell_boundaries(name, dims):
     """Queries on cell faces, edges and corners: 2..2^D sites are exactly equidistant
@@ -90,7 +78,7 @@ def test_lattice_queries_on_cell_boundaries(name, dims):
     assert np.array_equal(got, first_min)
 
 
-@pytest.mark.parametrize("name", list(_methods()))
+@pytest.mark.parametrize("name", _methods())
 @pytest.mark.parametrize("dims", (2, 8, 40))
 def test_duplicate_sites_and_queries_at_sites(name, dims):
     rng = np.random.default_rng(7)
@@ -102,7 +90,7 @@ def test_duplicate_sites_and_queries_at_sites(name, dims):
     assert np.array_equal(got, np.arange(60))  # a query at a duplicated site -> first copy
 
 
-@pytest.mark.parametrize("name", list(_methods()))
+@pytest.mark.parametrize("name", _methods())
 def test_degenerate_sets(name):
     one = np.array([[0.3, 0.7]])
     assert np.array_equal(make_method(name).build(one).query(np.random.default_rng(0)
@@ -113,7 +101,7 @@ def test_degenerate_sets(name):
     _assert_same(name, np.array([[0.0, 0.0], [1.0, 0.0]]), np.array([[0.5, 0.3], [0.5, -9.0]]))
 
 
-@pytest.mark.parametrize("name", list(_methods()))
+@pytest.mark.parametrize("name", _methods())
 def test_near_ties_from_rounding(name):
     """Sites a few ulps apart: the canonical sum order decides, as in brute force."""
     rng = np.random.default_rng(3)

@@ -8,13 +8,14 @@ from test_sweep_faults import cli, grid, records, snapshots
 
 from vqe.sweep import run_sweep
 
-SWEEP = ["-m", "store.n=4,6,9", "trials=2", "budget.episodes=3", "budget.turns=3000",
-         "launcher.progress=false", "launcher.tracking=false"]
+SWEEP = ("-m", "store.n=4,6,9", "trials=2", "budget.episodes=3", "budget.turns=3000",
+         "launcher.progress=false", "launcher.tracking=false")
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    distributed = pytest.importorskip("distributed")
+    import distributed  # a dependency of the project: missing is a failure, not a skip
+
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None, host="127.0.0.1") as c:
         yield c
