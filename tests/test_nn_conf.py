@@ -1,48 +1,23 @@
-"""conf/experiment/ch3_nn.yaml composes against the proposed NNConfig and runs one quick point."""
+"""conf/experiment/ch3_nn.yaml composes against the project's schema (RunConfig.nn) and runs one
+quick point."""
 
 from __future__ import annotations
 
-import dataclasses
 import os
-from dataclasses import field
 
-import pytest
 from omegaconf import OmegaConf
 
-from vqe.config import RunConfig
 from vqe.nn.bench import COLUMNS, run_point
-from vqe.nn.config import NNConfig
 
 CONF = os.path.join(os.path.dirname(__file__), os.pardir, "conf")
-
-
-@dataclasses.dataclass
-class _RunConfigNN(RunConfig):
-    nn: NNConfig = field(default_factory=NNConfig)
-
-
-@pytest.fixture
-def nn_schema():
-    """Register RunConfig + nn as Hydra's ``schema`` for one test (until the lead wires
-    NNConfig into vqe.config), then put the project's own schema back."""
-    from hydra.core.config_store import ConfigStore
-
-    from vqe.app import register
-
-    if "nn" in {f.name for f in dataclasses.fields(RunConfig)}:
-        register()  # already wired: test the real thing
-        yield
-        return
-    ConfigStore.instance().store(name="schema", node=_RunConfigNN)
-    try:
-        yield
-    finally:
-        register()
 
 
 def _compose(overrides):
     from hydra import compose, initialize_config_dir
 
+    from vqe.app import register
+
+    register()  # the project's schema, RunConfig with its nn group
     with initialize_config_dir(config_dir=os.path.abspath(CONF), version_base=None):
         return compose("config", overrides=overrides, return_hydra_config=True)
 
@@ -53,7 +28,7 @@ def _resolved(cfg) -> dict:
                                   resolve=True)
 
 
-def test_ch3_nn_composes_and_one_quick_point_runs(nn_schema):
+def test_ch3_nn_composes_and_one_quick_point_runs():
     cfg = _compose(["+experiment=ch3_nn", "budget=quick", "nn.method=kdtree",
                     "nn.arrangement=radius", "nn.n_sites=100", "nn.dims=8"])
     params = OmegaConf.to_container(cfg.hydra.sweeper.params)
@@ -67,7 +42,7 @@ def test_ch3_nn_composes_and_one_quick_point_runs(nn_schema):
     assert df.recall[0] == 1.0 and df.n_queries[0] == 200
 
 
-def test_ch3_nn_thesis_budget(nn_schema):
+def test_ch3_nn_thesis_budget():
     cfg = _compose(["+experiment=ch3_nn"])
     data = _resolved(cfg)
     assert data["nn"]["queries"] == 1000 and data["nn"]["repeats"] == 5
