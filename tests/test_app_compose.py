@@ -12,15 +12,15 @@ from vqe.config import ConfigError, to_dict
 from vqe.sweep.compose import Composer, to_run_config
 from vqe.sweep.hydra_launch import job_overrides
 
-EXTRA = [  # per-job value overrides that must keep Hydra's meaning
-    ["store.n=12", "learner.epsilon=0.2"],
-    ["env.n_actions=6", "store.angle=35", "seed=3"],
-    ["trials=1", "budget.turns=77"],
-    ["budgets.quick.turns=91", "budget=quick"],  # an interpolation target: Hydra's path
-    ["budget=quick", "learner.policy=softmax", "learner.temperature=0.5"],
-    ["store=vqe", "store.noise=1", "store.arrangement=random"],
-    ["launcher.n_jobs=1", "results_dir=/tmp/x", "env.moving=true"],
-]
+EXTRA = (  # per-job value overrides that must keep Hydra's meaning
+    ("store.n=12", "learner.epsilon=0.2"),
+    ("env.n_actions=6", "store.angle=35", "seed=3"),
+    ("trials=1", "budget.turns=77"),
+    ("budgets.quick.turns=91", "budget=quick"),  # an interpolation target: Hydra's path
+    ("budget=quick", "learner.policy=softmax", "learner.temperature=0.5"),
+    ("store=vqe", "store.noise=1", "store.arrangement=random"),
+    ("launcher.n_jobs=1", "results_dir=/tmp/x", "env.moving=true"),
+)
 
 
 def composed_both_ways(name: str, k: int = 6):
@@ -29,7 +29,7 @@ def composed_both_ways(name: str, k: int = 6):
         jobs = job_overrides(loader, cfg, dict(sw.params or {}), dict(sw.quick_params or {}),
                              [f"+experiment={name}"])
         rng = random.Random(name)
-        sample = [rng.choice(jobs) + rng.choice(EXTRA) for _ in range(k)]
+        sample = [[*rng.choice(jobs), *rng.choice(EXTRA)] for _ in range(k)]
         composer = Composer(loader, cfg)
         for job in sample:
             yield job, outcome(lambda j=job: to_dict(composer.point(j).cfg)), outcome(

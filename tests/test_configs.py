@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 from pathlib import Path
+from types import MappingProxyType
 
 import pytest
 
@@ -12,10 +13,10 @@ from vqe.app import CONF_DIR, register
 from vqe.sweep.compose import compose_points
 from vqe.sweep.hydra_launch import job_overrides
 
-EXPERIMENTS = sorted(p.stem for p in Path(CONF_DIR, "experiment").glob("*.yaml"))
+EXPERIMENTS = tuple(sorted(p.stem for p in Path(CONF_DIR, "experiment").glob("*.yaml")))
 
 # id: (episodes, turns, trials at the thesis budget, thesis points, quick points)
-MINE = {
+MINE = MappingProxyType({
     "ch4_lattice": (400, 100_000, 10, 2, 2),
     "ch4_radius": (400, 100_000, 10, 12, 4),
     "ch5_m1_noise": (20, 100_000, 10, 12, 12),
@@ -23,7 +24,7 @@ MINE = {
     "ch5_m2_noise": (20, 100_000, 10, 12, 12),
     "ch5_m2_rotation": (20, 100_000, 10, 2 * 19 * 19 * 3, 42),
     "ch5_m2_rotation360": (20, 100_000, 10, 2 * 73, 25),
-}
+})
 
 
 @contextlib.contextmanager

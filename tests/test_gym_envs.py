@@ -7,7 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import vqe  # noqa: F401  (registers the environments)
 
-IDS = ["vqe/BugPos-v0", "vqe/BaitView-v0", "vqe/BaitWorld-v0"]
+IDS = ("vqe/BugPos-v0", "vqe/BaitView-v0", "vqe/BaitWorld-v0")
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -9,7 +9,7 @@ import pytest
 
 from pipelines import claims, load, report, synthetic
 
-IDS = [f"C{i}" for i in range(1, 11)]
+IDS = tuple(f"C{i}" for i in range(1, 11))
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +23,7 @@ def null():
 
 
 def test_every_claim_is_scored_once_in_order(effect):
-    assert [c.cid for c in effect] == IDS
+    assert [c.cid for c in effect] == list(IDS)
 
 
 @pytest.mark.parametrize("cid", IDS)
@@ -76,9 +76,9 @@ def test_report_lists_each_claim_with_its_computed_verdict(effect, null, tmp_pat
     md, page = report.write(null, df, tmp_path)
     text = md.read_text()
     rows = [line for line in text.splitlines() if line.startswith("| C")]
-    assert [r.split("|")[1].strip() for r in rows] == IDS
+    assert [r.split("|")[1].strip() for r in rows] == list(IDS)
     for row, claim in zip(rows, null, strict=True):
         assert f"**{claim.verdict}**" in row
     assert "<table>" in page.read_text() and "C10" in page.read_text()
     table = report.table(effect)
-    assert isinstance(table, pd.DataFrame) and list(table["claim"]) == IDS
+    assert isinstance(table, pd.DataFrame) and list(table["claim"]) == list(IDS)

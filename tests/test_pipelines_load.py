@@ -6,7 +6,7 @@ import pytest
 
 from pipelines import load, synthetic
 
-EXPS = ["ch2_qblock", "ch4_lattice", "ch6_m1_addition", "ch7_integration"]
+EXPS = ("ch2_qblock", "ch4_lattice", "ch6_m1_addition", "ch7_integration")
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,7 @@ from nbclient import NotebookClient
 from pipelines import synthetic
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
-NAMES = ["explore_records.ipynb", "partitions.ipynb"]
+NAMES = ("explore_records.ipynb", "partitions.ipynb")
 
 
 @pytest.fixture(scope="module")

@@ -11,9 +11,9 @@ import pyarrow.parquet as pq
 import pytest
 from test_configs import EXPERIMENTS, sweep_points
 
-TINY = ["budget=quick", "budget.episodes=2", "budget.turns=300", "trials=1",
-        "launcher.backend=serial", "launcher.progress=false"]
-NO_TURNS = {"ch3_nn"}  # its trial is a search benchmark of one episode; turns are unused
+TINY = ("budget=quick", "budget.episodes=2", "budget.turns=300", "trials=1",
+        "launcher.backend=serial", "launcher.progress=false")
+NO_TURNS = frozenset({"ch3_nn"})  # its trial is a search benchmark of one episode; turns are unused
 
 
 @pytest.fixture(scope="module")

@@ -15,8 +15,8 @@ import pytest
 from test_sweep_faults import REPO, TESTS, cli, records, snapshots, visible_files
 
 # 8 points x 2 trials of 4 episodes x 250k turns: a few seconds of compute on 2 cores.
-SWEEP = ["-m", "store.n=4,5,6,7,8,9,10,11", "trials=2", "budget.episodes=4",
-         "budget.turns=250000", "launcher.n_jobs=2", "launcher.progress=false"]
+SWEEP = ("-m", "store.n=4,5,6,7,8,9,10,11", "trials=2", "budget.episodes=4",
+         "budget.turns=250000", "launcher.n_jobs=2", "launcher.progress=false")
 N_POINTS, N_TRIALS = 8, 16
 
 
