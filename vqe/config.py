@@ -3,20 +3,31 @@
 Every value the thesis states, and every value ``../shared/SPEC.md`` pins, is a field here with
 that value as its default. YAML files under ``conf/`` select and override them; the schemas are
 registered in Hydra's ConfigStore so that an unknown key or a wrong type fails at composition.
-Ranges (epsilon in [0, 1], ...) are checked by :func:`validate`, which raises
-:class:`ConfigError` with a one-line message naming the key and what is allowed.
+Ranges (epsilon in [0, 1], ...) and everything else the schemas cannot express are checked by
+:func:`vqe.validation.validate` (also importable from here as ``vqe.config.validate``), which
+raises :class:`ConfigError` with a one-line message naming the key and what is allowed. The
+allowed-value lists of every group live here, so that any module can import them cheaply.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
+import typing
 from dataclasses import dataclass, field
 from typing import Any
 
 WORLDS = ("model1", "model2", "baitworld")
 STORES = ("lattice", "qblock", "vqe", "radius", "addition", "integration")
+ADAPTIVE_STORES = ("addition", "integration")  # the stores vqe.adapt grows and merges
 POLICIES = ("egreedy", "softmax", "roulette")
 ARRANGEMENTS = ("lattice", "random")
+# store.adapt: STVs kept (vqe.adapt.stv), an STV's representative point (vqe.adapt.blocks),
+# the next stages' filter (vqe.adapt.controller); docs/interpretations.md (adaptive methods)
+STV_SCOPES = ("final", "path")
+STV_POINTS = ("mid", "start", "end")
+NEXT_FILTERS = ("reference", "none")
+BACKENDS = ("loky", "dask", "serial")  # launcher.backend (vqe.sweep.backends)
 
 
 class ConfigError(ValueError):
@@ -175,76 +186,33 @@ class RunConfig:
 EXECUTION_KEYS = ("results_dir", "mlflow_uri", "launcher", "budgets")
 
 
-def _check(ok: bool, key: str, allowed: str, value: Any) -> None:
-    if not ok:
-        raise ConfigError(f"{key}={value!r} is out of range: allowed {allowed}")
+def __getattr__(name: str):
+    # validate and validate_nn live in vqe.validation, which imports this module (and the
+    # stores' byte arithmetic); importing them from here keeps ``from vqe.config import
+    # validate`` working without an import cycle.
+    if name in ("validate", "validate_nn"):
+        import vqe.validation
+
+        return getattr(vqe.validation, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def validate_nn(nn: NNConfig) -> NNConfig:
-    """Range checks of the nn group (one-line ConfigError naming the key)."""
-    _check(nn.method in NN_METHODS, "nn.method", " | ".join(NN_METHODS), nn.method)
-    _check(nn.arrangement in NN_ARRANGEMENTS, "nn.arrangement", " | ".join(NN_ARRANGEMENTS),
-           nn.arrangement)
-    _check(nn.query_kind in NN_QUERY_KINDS, "nn.query_kind", " | ".join(NN_QUERY_KINDS),
-           nn.query_kind)
-    _check(nn.lsh_fallback in NN_FALLBACKS, "nn.lsh_fallback", " | ".join(NN_FALLBACKS),
-           nn.lsh_fallback)
-    _check(nn.n_sites >= 1, "nn.n_sites", ">= 1", nn.n_sites)
-    _check(nn.dims >= 1, "nn.dims", ">= 1", nn.dims)
-    _check(nn.queries >= 1, "nn.queries", ">= 1", nn.queries)
-    _check(nn.repeats >= 1, "nn.repeats", ">= 1", nn.repeats)
-    _check(nn.time_budget >= 0.0, "nn.time_budget", ">= 0", nn.time_budget)
-    _check(nn.jitter >= 0.0, "nn.jitter", ">= 0", nn.jitter)
-    _check(nn.radius_scale > 0.0, "nn.radius_scale", "> 0", nn.radius_scale)
-    _check(nn.step_ratio > 0.0, "nn.step_ratio", "> 0", nn.step_ratio)
-    _check(nn.leafsize >= 1, "nn.leafsize", ">= 1", nn.leafsize)
-    _check(nn.grid_cell >= 0.0, "nn.grid_cell", ">= 0 (0 = default)", nn.grid_cell)
-    _check(nn.ann_eps >= 0.0, "nn.ann_eps", ">= 0", nn.ann_eps)
-    _check(nn.lsh_tables >= 1, "nn.lsh_tables", ">= 1", nn.lsh_tables)
-    _check(nn.lsh_hashes >= 1, "nn.lsh_hashes", ">= 1", nn.lsh_hashes)
-    _check(nn.lsh_width > 0.0, "nn.lsh_width", "> 0", nn.lsh_width)
-    _check(nn.rss_trials >= 0, "nn.rss_trials", ">= 0", nn.rss_trials)
-    return nn
+@functools.cache
+def field_types() -> dict[str, Any]:
+    """``{dotted key: type hint}`` of every field of the schema that is not a group
+    (``store.n``: int, ``store.adapt.ratio_by_actions``: dict[str, float], ...), in order."""
+    out: dict[str, Any] = {}
 
+    def walk(cls: type, prefix: str) -> None:
+        hints = typing.get_type_hints(cls)
+        for f in dataclasses.fields(cls):
+            if dataclasses.is_dataclass(hints[f.name]):
+                walk(hints[f.name], f"{prefix}{f.name}.")
+            else:
+                out[f"{prefix}{f.name}"] = hints[f.name]
 
-def validate(cfg: RunConfig) -> RunConfig:
-    """Check every range the schemas cannot express; raise ConfigError on the first failure."""
-    e, s, lr, b = cfg.env, cfg.store, cfg.learner, cfg.budget
-    _check(e.name in WORLDS, "env.name", " | ".join(WORLDS), e.name)
-    _check(s.name in STORES, "store.name", " | ".join(STORES), s.name)
-    _check(lr.policy in POLICIES, "learner.policy", " | ".join(POLICIES), lr.policy)
-    _check(s.arrangement in ARRANGEMENTS, "store.arrangement", " | ".join(ARRANGEMENTS),
-           s.arrangement)
-    _check(0.0 <= lr.epsilon <= 1.0, "learner.epsilon", "[0, 1]", lr.epsilon)
-    _check(0.0 < lr.alpha <= 1.0, "learner.alpha", "(0, 1]", lr.alpha)
-    _check(0.0 <= lr.gamma < 1.0, "learner.gamma", "[0, 1)", lr.gamma)
-    _check(lr.temperature > 0.0, "learner.temperature", "> 0", lr.temperature)
-    _check(lr.q_init >= 0.0, "learner.q_init", ">= 0", lr.q_init)
-    _check(s.n >= 1, "store.n", ">= 1", s.n)
-    _check(s.radius > 0.0, "store.radius", "> 0", s.radius)
-    _check(s.noise >= 0.0, "store.noise", ">= 0", s.noise)
-    _check(s.memory_budget >= 1, "store.memory_budget", ">= 1 byte", s.memory_budget)
-    _check(e.n_actions >= 2, "env.n_actions", ">= 2", e.n_actions)
-    if e.name != "model2":
-        _check(e.n_actions == 3, "env.n_actions", "3 for model1 and baitworld", e.n_actions)
-    _check(1 <= e.n_baits <= 20, "env.n_baits", "1..20", e.n_baits)
-    _check(e.arena > 0.0, "env.arena", "> 0", e.arena)
-    _check(e.step > 0.0, "env.step", "> 0", e.step)
-    _check(0.0 < e.step_min <= e.step_max, "env.step_min", "0 < step_min <= step_max", e.step_min)
-    _check(e.reward_radius > 0.0, "env.reward_radius", "> 0", e.reward_radius)
-    _check(e.bait_half > 0.0, "env.bait_half", "> 0", e.bait_half)
-    _check(e.moving_period >= 1, "env.moving_period", ">= 1", e.moving_period)
-    _check(b.turns >= 1, "budget.turns", ">= 1", b.turns)
-    _check(b.episodes >= 1, "budget.episodes", ">= 1", b.episodes)
-    _check(cfg.trials >= 1, "trials", ">= 1", cfg.trials)
-    _check(cfg.seed >= 0, "seed", ">= 0", cfg.seed)
-    a = s.adapt
-    _check(a.stv_batch >= 1, "store.adapt.stv_batch", ">= 1", a.stv_batch)
-    _check(a.blocks >= 1, "store.adapt.blocks", ">= 1", a.blocks)
-    _check(a.target >= 1, "store.adapt.target", ">= 1", a.target)
-    _check(a.temp_n >= 1, "store.adapt.temp_n", ">= 1", a.temp_n)
-    validate_nn(cfg.nn)
-    return cfg
+    walk(RunConfig, "")
+    return out
 
 
 def from_dict(data: dict) -> RunConfig:

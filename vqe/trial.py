@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from vqe.config import RunConfig, validate
+from vqe.config import ADAPTIVE_STORES, RunConfig, validate
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
@@ -35,8 +35,6 @@ from vqe.stores import (
 )
 from vqe.stores.arrangements import arranged_sites, lattice_sites
 from vqe.worlds.spec import WorldSpec, make_world
-
-ADAPTIVE_STORES = ("addition", "integration")
 
 
 def initial_sites(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator):
@@ -110,7 +108,7 @@ class TrialRunner:
             if done < n or self.clock[1] < 0:
                 if self.store.kind not in GROWING_KINDS:  # only growing stores stop early
                     raise RuntimeError("the turn loop stopped early on a fixed store")
-                self.store = grow(self.store)
+                self.store = grow(self.store, self.cfg.store.memory_budget)
         return int(counts[0]), int(counts[1])
 
     def replace_store(self, store: StoreArrays, look_up: bool = True) -> None:
@@ -129,7 +127,8 @@ def empty_episodes(n: int) -> dict[str, np.ndarray]:
 
 
 def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
-    """Run every episode of one trial; raises MemoryBudgetError for an oversized Q-Table."""
+    """Run every episode of one trial; raises MemoryBudgetError for a Q-Table, or a growing
+    store's next doubling, over ``store.memory_budget``."""
     runner = TrialRunner(cfg, trial)
     episodes = empty_episodes(cfg.budget.episodes)
     extra: dict[str, np.ndarray] = {}

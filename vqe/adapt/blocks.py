@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from vqe.config import STV_POINTS
+
 from .fast import MAX_DIM, block_candidates, min_pair_sq, select_far, votes_add
 from .stv import Stvs
-
-POINTS = ("mid", "start", "end")
 
 
 def stv_points(stvs: Stvs, point: str = "mid") -> np.ndarray:
@@ -31,7 +31,7 @@ def stv_points(stvs: Stvs, point: str = "mid") -> np.ndarray:
         return stvs.start.copy()
     if point == "end":
         return stvs.end.copy()
-    raise ValueError(f"stv point {point!r}: allowed {' | '.join(POINTS)}")
+    raise ValueError(f"stv point {point!r}: allowed {' | '.join(STV_POINTS)}")
 
 
 def block_index(points: np.ndarray, low: np.ndarray, high: np.ndarray, blocks: int) -> np.ndarray:

@@ -63,7 +63,6 @@ from .stv import StvExtractor, Stvs
 
 GROUPINGS = ("blocks", "lbg")
 MERGE_FOLLOW_MAX = 16  # merges a round may have for the probe's rows to be followed
-NEXT_FILTERS = ("reference", "none")
 
 
 class ReferenceLabels:
@@ -111,9 +110,6 @@ class AdditionController:
                  fast: bool | None = None):
         if grouping not in GROUPINGS:
             raise ValueError(f"grouping {grouping!r}: allowed {' | '.join(GROUPINGS)}")
-        if adapt.next_filter not in NEXT_FILTERS:
-            raise ValueError(f"store.adapt.next_filter={adapt.next_filter!r}: allowed "
-                             f"{' | '.join(NEXT_FILTERS)}")
         self.cfg, self.n_actions, self.grouping = adapt, int(n_actions), grouping
         self.low, self.high = np.asarray(low, np.float64), np.asarray(high, np.float64)
         self.fresh_q, self.rng = fresh_q, rng
@@ -123,10 +119,13 @@ class AdditionController:
         # StvExtractor + accept + stv_points (same STVs, same order, same bytes)
         self.fast = dim <= MAX_DIM if fast is None else bool(fast)
         self.extractor = StvExtractor(dim, "path")  # final runs are flagged
+        # block counting only: blocks^D x actions groups (LBG has no use for them, and in the
+        # bait world's 6 dimensions they would be gigabytes)
         self.votes = BlockVotes(self.low, self.high, adapt.blocks, n_actions,
-                                adapt.stv_batch / n_actions, fast=self.fast)
+                                adapt.stv_batch / n_actions, fast=self.fast
+                                ) if grouping == "blocks" else None
         self.pipe = StvPipe(dim, self.low, self.high, adapt.temp_n, adapt.stv_point,
-                            self.votes if grouping == "blocks" else None, adapt.stv_batch)
+                            self.votes, adapt.stv_batch)
         self._points = np.zeros((0, dim))
         self._actions = np.zeros(0, np.int64)
         self.stage = 0
@@ -259,7 +258,8 @@ class AdditionController:
         if self.stage == 0:
             new_sites, _ = first_stage(pts, act, self.n_actions)
             new_sites = new_sites[: self.cfg.target]
-            self.votes.clear()
+            if self.votes is not None:
+                self.votes.clear()
             return self._add(sites[:0], q[:0], origin[:0], stage[:0], np.zeros(0, np.int64),
                              new_sites)
         existing = sites[origin != ORIGIN_TEMPORARY]

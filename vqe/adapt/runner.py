@@ -24,54 +24,23 @@ import dataclasses
 
 import numpy as np
 
-from vqe.config import ConfigError
 from vqe.kernels.rng import fill_uniform
 from vqe.seeding import stream_seed
 from vqe.stores import n_states, sites_store
 from vqe.worlds.spec import BUGPOS
 
-from .blocks import POINTS
-from .controller import NEXT_FILTERS, AdditionController, IntegrationController
+from .controller import AdditionController, IntegrationController
 from .fast import R_ROOM, R_TURNS, drive, empty_tracker
 from .siteset import SiteSet
-from .stv import SCOPES
 
 STREAM_ADAPT = 2  # spawn key of the adaptation stream (vqe.seeding uses 0 and 1)
-
-
-def check_adapt(cfg) -> None:
-    """Range checks of the adaptive fields; ConfigError naming the key."""
-    a = cfg.store.adapt
-    checks = [
-        (a.first_scope in SCOPES, "first_scope", " | ".join(SCOPES), a.first_scope),
-        (a.next_scope in SCOPES, "next_scope", " | ".join(SCOPES), a.next_scope),
-        (a.stv_point in POINTS, "stv_point", " | ".join(POINTS), a.stv_point),
-        (a.next_filter in NEXT_FILTERS, "next_filter", " | ".join(NEXT_FILTERS), a.next_filter),
-        (0.0 < a.lbg_step <= 1.0, "lbg_step", "(0, 1]", a.lbg_step),
-        (a.lbg_threshold > 0.0, "lbg_threshold", "> 0", a.lbg_threshold),
-        (a.lbg_spread >= 0.0, "lbg_spread", ">= 0", a.lbg_spread),
-        (a.lbg_max_iter >= 1, "lbg_max_iter", ">= 1", a.lbg_max_iter),
-        (a.ratio >= 0.0, "ratio", ">= 0", a.ratio),
-        (a.chunk >= 1, "chunk", ">= 1", a.chunk),
-        (a.probe >= 1, "probe", ">= 1", a.probe),
-        (a.merge_every >= 1, "merge_every", ">= 1", a.merge_every),
-        (a.merge_target >= 1, "merge_target", ">= 1", a.merge_target),
-        (a.merge_min_added >= a.merge_target, "merge_min_added",
-         f">= merge_target ({a.merge_target})", a.merge_min_added),
-        (all(k.isdigit() and v >= 0 for k, v in a.ratio_by_actions.items()),
-         "ratio_by_actions", '{"N": ratio >= 0}', a.ratio_by_actions),
-    ]
-    for ok, key, allowed, value in checks:
-        if not ok:
-            raise ConfigError(f"store.adapt.{key}={value!r} is out of range: allowed {allowed}")
 
 
 class AdaptiveRun:
     """Chunked running of one trial with an addition or integration controller."""
 
     def __init__(self, runner, fast: bool | None = None):
-        cfg = runner.cfg
-        check_adapt(cfg)
+        cfg = runner.cfg  # validated (vqe.validation) by the runner
         a, w = cfg.store.adapt, runner.world
         self.chunk = int(a.chunk)
         q_init, n_actions = cfg.learner.q_init, w.n_actions

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-SCOPES = ("final", "path")
+from vqe.config import STV_SCOPES
+
 EVENT_REWARD = 1  # trace ``event``: +1 entered a reward area, -1 hit the wall, 0 otherwise
 EVENT_WALL = -1
 
@@ -101,8 +102,8 @@ class StvExtractor:
     """
 
     def __init__(self, dim: int, scope: str = "final"):
-        if scope not in SCOPES:
-            raise ValueError(f"stv scope {scope!r}: allowed {' | '.join(SCOPES)}")
+        if scope not in STV_SCOPES:
+            raise ValueError(f"stv scope {scope!r}: allowed {' | '.join(STV_SCOPES)}")
         self.dim, self.scope = int(dim), scope
         self.turns = 0  # global index of the next turn to be fed
         self._open: Stvs | None = None  # the run still open at the end of the last chunk

@@ -1,5 +1,6 @@
-"""The ``nn`` group (chapter 3 benchmark): its schema and checks live in ``vqe.config``
-(``NNConfig``, ``validate_nn``); this module turns a point into a method's arguments.
+"""The ``nn`` group (chapter 3 benchmark): its schema lives in ``vqe.config`` (``NNConfig``),
+its checks in ``vqe.validation`` (``validate_nn``); this module turns a point into a method's
+arguments.
 Sizes are counts; lengths are in observation units (the unit cube); angles in degrees.
 """
 
@@ -11,8 +12,8 @@ from vqe.config import (  # noqa: F401  (re-exported for vqe.nn users)
     NN_METHODS,
     NN_QUERY_KINDS,
     NNConfig,
-    validate_nn,
 )
+from vqe.validation import validate_nn  # noqa: F401  (re-exported for vqe.nn users)
 
 
 def method_params(nn: NNConfig, seed: int) -> dict:

@@ -9,7 +9,8 @@ from vqe.stores.build import (
     snapshot,
     store_nbytes,
 )
-from vqe.stores.lattice import MemoryBudgetError, lattice_bytes, lattice_store
+from vqe.stores.lattice import lattice_store
+from vqe.stores.memory import MemoryBudgetError, lattice_bytes
 
 __all__ = [
     "MemoryBudgetError", "grow", "lattice_bytes", "lattice_store", "n_states", "qblock_store",

@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vqe.config import ConfigError
-from vqe.kernels.index import LIST_SLACK, compact_lists, list_room
+from vqe.kernels.index import LIST_SLACK, MIN_SEGMENT, compact_lists, list_room
 from vqe.kernels.stores import (
     KIND_LATTICE,
     KIND_QBLOCK,
@@ -30,18 +29,19 @@ from vqe.stores.index import (
     spaced_grid,
     spacing_cell,
 )
+from vqe.stores.memory import MemoryBudgetError, gib
 
 SNAPSHOT_MAX_ROWS = 50_000  # larger stores keep their most-visited rows in the snapshot
+QBLOCK_MAX_N = int(np.iinfo(np.int16).max)  # Q-Block keys cells by int16 coordinates
 
 
 def qblock_store(n: int, lo, hi, n_actions: int, q_init: float,
                  capacity: int = 1024) -> StoreArrays:
-    """Q-Block: lattice cells created on first visit, keyed by their coordinates."""
+    """Q-Block: lattice cells created on first visit, keyed by their int16 coordinates (so
+    n <= QBLOCK_MAX_N, which vqe.validation checks)."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     dim = lo.shape[0]
-    if n > np.iinfo(np.int16).max:
-        raise ConfigError(f"store.n={n} is out of range for store=qblock: allowed <= 32767")
     a = empty_fields(dim, n_actions)
     a.update(q=np.zeros((capacity, n_actions)), visits=np.zeros(capacity, dtype=np.int64),
              lo=lo.copy(), inv_w=n / (hi - lo), n=np.array([n], dtype=np.int64),
@@ -123,34 +123,86 @@ def _resized(arr: np.ndarray, rows: int, fill=0) -> np.ndarray:
     return out
 
 
-def _compacted_lists(st: StoreArrays) -> dict:
-    """A radius store's lists without unused slots, in an array at least as long as before
-    and at least twice what they use with the room of one more turn (so it doubles
-    geometrically)."""
+def _compacted_slots(fill: np.ndarray) -> int:
+    """Slots the radius lists take once compacted (``compact_lists``'s ``cstart[-1]``): per
+    list of f > 0 rows the smallest power of two >= f, at least MIN_SEGMENT."""
+    f = fill[:-1][fill[:-1] > 0]
+    _, bits = np.frexp((f - 1).astype(np.float64))  # (f - 1).bit_length(), exact below 2^53
+    return int(np.maximum(MIN_SEGMENT, np.left_shift(1, bits.astype(np.int64))).sum())
+
+
+def _compacted_lists(st: StoreArrays, length: int) -> dict:
+    """A radius store's lists without unused slots, in a ``cand`` of ``length`` slots
+    (:func:`_grown_lengths`)."""
     cstart = np.empty_like(st.cstart)
-    cand = np.zeros(st.cand.shape[0], dtype=np.int64)
+    cand = np.zeros(length, dtype=np.int64)
     compact_lists(st.fill, st.cstart, st.cand, cstart, cand)
-    need = int(cstart[-1]) + int(list_room(st.fill[-1], int(st.params[2])))
-    if 2 * need > cand.shape[0]:
-        cand = _resized(cand, 2 * need)
     return dict(cstart=cstart, cand=cand, fill=st.fill.copy())
 
 
-def grow(st: StoreArrays) -> StoreArrays:
-    """Give a growing store (Q-Block, radius) room for the next turn: its rows double when
-    fewer than two are free (a turn creates at most two), its index is rebuilt (Q-Block's
-    table) or compacted (the radius lists)."""
+# the growing stores: their name (store.name) and the arrays with one entry per row
+GROWN_ROWS = {KIND_QBLOCK: ("qblock", ("q", "visits", "keys")),
+              KIND_RADIUS: ("radius", ("q", "visits", "sites", "origin", "stage"))}
+
+
+def _grown_lengths(st: StoreArrays) -> dict[str, int]:
+    """The first-dimension length of every array :func:`grow` replaces: its rows double when
+    fewer than two are free (a turn creates at most two); Q-Block's table is 4 x the rows; the
+    radius lists' ``cand`` keeps its length, or takes twice what the compacted lists use with
+    the room of one more turn (so it doubles geometrically)."""
     cap = st.q.shape[0]
     if int(st.count[0]) + 2 > cap:
         cap = 2 * max(cap, 1)
+    out = dict.fromkeys(GROWN_ROWS[st.kind][1], cap)
+    if st.kind == KIND_QBLOCK:
+        out["table"] = 4 * cap
+    else:
+        need = _compacted_slots(st.fill) + int(list_room(st.fill[-1], int(st.params[2])))
+        out["cand"] = max(st.cand.shape[0], 2 * need)
+    return out
+
+
+def grown_nbytes(st: StoreArrays) -> int:
+    """Bytes :func:`store_nbytes` will give for ``grow(st)``, computed before allocating."""
+    return _nbytes_with(st, _grown_lengths(st))
+
+
+def _nbytes_with(st: StoreArrays, lengths: dict[str, int]) -> int:
+    """Bytes of the store's arrays once those named in ``lengths`` have that many rows."""
+    total = 0
+    for name, arr in st._asdict().items():
+        if isinstance(arr, np.ndarray):
+            rows = lengths.get(name)
+            total += arr.nbytes if rows is None else rows * arr.itemsize * int(
+                np.prod(arr.shape[1:]))
+    return total
+
+
+def grow(st: StoreArrays, memory_budget: int | None = None) -> StoreArrays:
+    """Give a growing store (Q-Block, radius) room for the next turn (:func:`_grown_lengths`):
+    its index is rebuilt (Q-Block's table) or compacted (the radius lists). Raises
+    MemoryBudgetError, before allocating, when the grown store would hold more than
+    ``memory_budget`` bytes (the trial is then recorded as refused)."""
+    lengths = _grown_lengths(st)
+    if memory_budget is not None:
+        need = _nbytes_with(st, lengths)
+        if need > memory_budget:
+            name = GROWN_ROWS[st.kind][0]
+            raise MemoryBudgetError(
+                need, memory_budget, f"store={name} needs {gib(need)} ({need} bytes) to grow "
+                f"to {lengths['q']} rows of {st.lo.shape[0]} dimensions", "raise "
+                "store.memory_budget or shorten the trial (budget.turns, budget.episodes)"
+                + (", or a larger store.radius" if st.kind == KIND_RADIUS else ""))
+    cap = lengths["q"]
     fields = st._asdict()
     fields.update(q=_resized(st.q, cap), visits=_resized(st.visits, cap))
     if st.kind == KIND_QBLOCK:
-        fields.update(keys=_resized(st.keys, cap), table=np.zeros(4 * cap, dtype=np.int64))
+        fields.update(keys=_resized(st.keys, cap), table=np.zeros(lengths["table"],
+                                                                  dtype=np.int64))
         rehash(fields["table"], fields["keys"], int(st.count[0]))
     else:
         fields.update(sites=_resized(st.sites, cap), origin=_resized(st.origin, cap),
-                      stage=_resized(st.stage, cap), **_compacted_lists(st))
+                      stage=_resized(st.stage, cap), **_compacted_lists(st, lengths["cand"]))
     return StoreArrays(**fields)
 
 

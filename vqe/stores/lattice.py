@@ -8,27 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from vqe.config import ConfigError
 from vqe.kernels.stores import KIND_LATTICE, StoreArrays, empty_fields
-
-
-class MemoryBudgetError(ConfigError):
-    """A Q-Table would need more memory than ``store.memory_budget`` allows (thesis 2.7)."""
-
-    def __init__(self, needed_bytes: int, budget: int, cells: int, dims: int):
-        self.needed_bytes = int(needed_bytes)
-        self.budget = int(budget)
-        super().__init__(
-            f"store=lattice needs {needed_bytes / 2**30:.3g} GiB for {cells:.3g} cells in "
-            f"{dims} dimensions, over store.memory_budget={budget} bytes "
-            f"({budget / 2**30:.3g} GiB): use store=qblock or a smaller store.n"
-        )
-
-
-def lattice_bytes(n: int, dim: int, n_actions: int) -> int:
-    """Bytes a dense n^D x A Q-Table plus its visit counts would take."""
-    cells = float(n) ** dim
-    return int(cells * (n_actions * 8 + 8))
+from vqe.stores.memory import MemoryBudgetError, gib, lattice_bytes
 
 
 def lattice_store(n: int, lo, hi, n_actions: int, q_init: float,
@@ -39,7 +20,9 @@ def lattice_store(n: int, lo, hi, n_actions: int, q_init: float,
     dim = lo.shape[0]
     need = lattice_bytes(n, dim, n_actions)
     if need > memory_budget:
-        raise MemoryBudgetError(need, memory_budget, int(float(n) ** dim), dim)
+        raise MemoryBudgetError(need, memory_budget, f"store=lattice needs {gib(need)} for "
+                                f"{float(n) ** dim:.3g} cells in {dim} dimensions",
+                                "use store=qblock or a smaller store.n")
     cells = n**dim
     a = empty_fields(dim, n_actions)
     a.update(count=np.array([cells], dtype=np.int64), q=np.zeros((cells, n_actions)),

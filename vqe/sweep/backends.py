@@ -16,9 +16,7 @@ import os
 from collections.abc import Callable
 from typing import Any
 
-from vqe.config import ConfigError
-
-BACKENDS = ("loky", "dask", "serial")
+from vqe.config import BACKENDS, ConfigError
 
 
 class Pool:
@@ -155,18 +153,6 @@ class DaskPool(Pool):
 
     def close(self) -> None:
         self.client.close()
-
-
-def check_launcher(launcher) -> None:
-    """Raise ConfigError for a launcher group that cannot work (before anything runs)."""
-    if launcher.backend not in BACKENDS:
-        raise ConfigError(f"launcher.backend={launcher.backend!r} is out of range: allowed "
-                          + " | ".join(BACKENDS))
-    if launcher.backend == "dask" and not launcher.address:
-        raise ConfigError("launcher.address: required for launcher.backend=dask "
-                          "(tcp://HOST:PORT of the scheduler)")
-    if launcher.n_jobs == 0:
-        raise ConfigError("launcher.n_jobs=0 is out of range: allowed >= 1, or -1 (all cores)")
 
 
 def make_pool(backend: str, n_jobs: int = -1, address: str = "") -> Pool:

@@ -20,18 +20,16 @@ tests/test_app_compose.py checks that both paths give the same configuration.
 from __future__ import annotations
 
 import copy
-import dataclasses
 import functools
 import re
-import typing
 from collections.abc import Sequence
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from vqe.config import RunConfig, from_dict, validate
-from vqe.sweep.backends import check_launcher
+from vqe.config import RunConfig, field_types, from_dict
 from vqe.sweep.points import Point
+from vqe.validation import validate, validate_sweep
 
 _INTERP = re.compile(r"\$\{[^}]*\}?")
 _NAME = re.compile(r"[A-Za-z_]\w*")
@@ -40,35 +38,18 @@ _NAME = re.compile(r"[A-Za-z_]\w*")
 def to_run_config(cfg: DictConfig) -> RunConfig:
     """The validated RunConfig of a composed config (its ``hydra`` node is ignored).
 
-    Raises ConfigError (ranges), or OmegaConf errors for unresolvable interpolations."""
+    Raises ConfigError (vqe.validation.validate: every key of every group), or OmegaConf
+    errors for unresolvable interpolations."""
     if "hydra" in cfg:
         cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
     data = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
-    return _checked(from_dict(data))
-
-
-def _checked(cfg: RunConfig) -> RunConfig:
-    validate(cfg)
-    check_launcher(cfg.launcher)
-    return cfg
+    return validate(from_dict(data))
 
 
 @functools.cache
 def leaf_types() -> dict[str, type]:
     """``{dotted key: int | float | str | bool}`` of every scalar leaf of the schema."""
-    out: dict[str, type] = {}
-
-    def walk(cls: type, prefix: str) -> None:
-        hints = typing.get_type_hints(cls)
-        for f in dataclasses.fields(cls):
-            hint = hints[f.name]
-            if dataclasses.is_dataclass(hint):
-                walk(hint, f"{prefix}{f.name}.")
-            elif hint in (int, float, str, bool):
-                out[f"{prefix}{f.name}"] = hint
-
-    walk(RunConfig, "")
-    return out
+    return {k: t for k, t in field_types().items() if t in (int, float, str, bool)}
 
 
 _NO = object()
@@ -140,7 +121,7 @@ class Composer:
         cfg, resolved, interps = self._base(structural)
         data = self._fast(resolved, interps, plain)
         if data is not None:
-            run_cfg = _checked(from_dict(data))
+            run_cfg = validate(from_dict(data))
         else:
             cfg = copy.deepcopy(cfg)
             for o in plain:
@@ -170,6 +151,9 @@ class Composer:
 
 def compose_points(loader, master: DictConfig, job_overrides: Sequence[Sequence[str]]
                    ) -> list[Point]:
-    """One validated Point per job (raises on the first job that does not compose or validate)."""
+    """One validated Point per job (raises on the first job that does not compose or validate,
+    or when the jobs do not share what a sweep can have only one of: results_dir, ...)."""
     composer = Composer(loader, master)
-    return [composer.point(job) for job in job_overrides]
+    points = [composer.point(job) for job in job_overrides]
+    validate_sweep([p.cfg for p in points])
+    return points

@@ -13,7 +13,6 @@ value store's refusal to allocate as ``refused`` (a deterministic result); the s
 from __future__ import annotations
 
 import logging
-import os
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -22,7 +21,6 @@ from dataclasses import dataclass, field
 import numpy as np
 import pyarrow as pa
 
-from vqe.config import ConfigError
 from vqe.records import atomic
 from vqe.records.locks import Claim
 from vqe.records.parquet import (
@@ -48,6 +46,7 @@ from vqe.sweep.backends import Pool, make_pool
 from vqe.sweep.points import Point, dedupe
 from vqe.sweep.progress import Progress
 from vqe.sweep.work import DEFAULT_TRIAL_FN, Outcome, TrialFn, execute, one_line, resolve
+from vqe.validation import validate_sweep
 
 log = logging.getLogger(__name__)
 
@@ -203,11 +202,8 @@ def run_sweep(
     address = launcher.address if address is None else address
     progress = launcher.progress if progress is None else progress
     tracking = launcher.tracking if tracking is None else tracking
-    dirs = {os.path.abspath(p.cfg.results_dir) for p in points}
-    uris = {p.cfg.mlflow_uri for p in points}
-    if len(dirs) > 1 or len(uris) > 1:
-        raise ConfigError("results_dir / mlflow_uri: one value per sweep (do not sweep them)")
-    paths = RecordPaths.of(dirs.pop())
+    validate_sweep([p.cfg for p in points])  # composition did too; hand-built points
+    paths = RecordPaths.of(points[0].cfg.results_dir)
     summary.results_dir = str(paths.root)
     resolve(trial_fn)  # fail before anything runs if it cannot be imported
 
@@ -225,7 +221,7 @@ def run_sweep(
     if tracking:
         from vqe.records.tracking import Tracker
 
-        tracker = Tracker(paths, uris.pop(), points)
+        tracker = Tracker(paths, points[0].cfg.mlflow_uri, points)
         summary.tracking_uri = tracker.uri
         for p in complete:
             tracker.point_done(p, None)

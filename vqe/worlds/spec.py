@@ -35,6 +35,12 @@ class WorldSpec:
         return int(self.obs_low.shape[0])
 
 
+def obs_dim(env: EnvConfig) -> int:
+    """Dimensions of the world's observation space, from its configuration alone: 2 for
+    Model I and Model II, 2 k for the bait world with k = ``n_baits`` baits (= make_world's)."""
+    return 2 * env.n_baits if env.name == "baitworld" else 2
+
+
 def action_directions(n_actions: int, action_angle: float) -> np.ndarray:
     """Model II: unit vectors at action_angle + 360 k / N degrees, k = 0..N-1 (SPEC 3.1)."""
     out = np.empty((n_actions, 2))
