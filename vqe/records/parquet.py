@@ -128,12 +128,14 @@ def write_point(
         pq.write_table(table, tmp, compression="zstd", write_page_checksum=True)
 
 
-def quarantine(path: str | os.PathLike, corrupt_dir: str | os.PathLike) -> Path:
-    """Move a corrupt point file into ``corrupt_dir`` (kept for inspection); return its path."""
+def quarantine(path: str | os.PathLike, corrupt_dir: str | os.PathLike, prefix: str = ""
+               ) -> Path:
+    """Move a corrupt file (a point file, a snapshot) into ``corrupt_dir`` as
+    ``<prefix><stem>.<k><suffix>`` (kept for inspection); return its new path."""
     path, corrupt_dir = Path(path), Path(corrupt_dir)
     corrupt_dir.mkdir(parents=True, exist_ok=True)
     k = 0
-    while (dest := corrupt_dir / f"{path.stem}.{k}{path.suffix}").exists():
+    while (dest := corrupt_dir / f"{prefix}{path.stem}.{k}{path.suffix}").exists():
         k += 1
     shutil.move(path, dest)
     return dest

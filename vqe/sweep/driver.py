@@ -41,7 +41,7 @@ from vqe.records.schema import (
     STATUS_REFUSED,
     trial_table,
 )
-from vqe.records.snapshots import is_readable, write_snapshot
+from vqe.records.snapshots import is_readable, snapshot_problem, write_snapshot
 from vqe.result import EPISODE_COLUMNS
 from vqe.seeding import trial_seed
 from vqe.sweep.backends import Pool, make_pool
@@ -165,6 +165,24 @@ def _done(paths: RecordPaths, point: Point, statuses: dict[int, str]) -> set[int
         s != STATUS_OK or is_readable(paths.snapshot(point.experiment, point.run_key, t)))}
 
 
+def _set_aside_bad_snapshots(paths: RecordPaths, point: Point, statuses: dict[int, str],
+                             done: set[int]) -> list[str]:
+    """Move the damaged snapshots of ok trials that are not ``done`` to the experiment's
+    ``.corrupt/`` folder (their trials are recomputed); one line per file moved."""
+    moved = []
+    for t, status in sorted(statuses.items()):
+        if status != STATUS_OK or t in done:
+            continue
+        file = paths.snapshot(point.experiment, point.run_key, t)
+        problem = snapshot_problem(file)
+        if problem and problem != "missing":
+            dest = quarantine(file, paths.corrupt(point.experiment), f"{point.run_key}.")
+            log.warning("damaged snapshot %s (%s) moved to %s; recomputing its trial",
+                        file, problem, dest)
+            moved.append(f"{file} ({problem})")
+    return moved
+
+
 def _recorded(paths: RecordPaths, point: Point) -> set[int]:
     """Trials of ``point`` done on disk (unlocked read; a corrupt file counts as none)."""
     try:
@@ -259,7 +277,9 @@ def run_sweep(
             log.warning("corrupt record %s moved to %s; recomputing its trials", err, moved)
             summary.corrupt.append(f"{file} ({err})")
         atomic.remove_stale_temps(paths.snapshots(point.experiment, point.run_key))
-        done = _done(paths, point, trial_statuses(table))
+        statuses = trial_statuses(table)
+        done = _done(paths, point, statuses)
+        summary.corrupt += _set_aside_bad_snapshots(paths, point, statuses, done)
         todo = [t for t in range(point.cfg.trials) if t not in done]
         if not todo:
             claim.release()
