@@ -11,7 +11,15 @@
 
 A child is kept only when FINISHED or FAILED with every requested trial attempted; leftovers of
 a killed driver (still RUNNING, tag ``vqe.driver`` = host:pid of a dead process) are deleted and
-logged again, so the active runs after a resume are those of an uninterrupted sweep. Writes to
+logged again, so the active runs after a resume are those of an uninterrupted sweep. A child
+whose trial counts (tags ``vqe.trials_ok/refused/failed``) no longer match the point's records
+(a failed trial that succeeded on a rerun) is deleted and logged again from the records. The
+parent ends FINISHED, FAILED (trials failed, or the sweep stopped on an error) or KILLED
+(interrupted: Ctrl-C, SIGTERM).
+
+A local SQLite store is created, migrated or found broken by :mod:`vqe.records.mlflow_store`
+before MLflow opens it; a store that cannot be used is one error line (with the command that
+rebuilds it from the records), and the sweep's records are written as ever. Writes to
 a local SQLite store hold a file lock, so that two drivers on one store never race (nor run its
 schema migration twice). With such a store a batch of children is inserted in one
 transaction (:mod:`vqe.records.mlflow_sql`): they appear finished and complete, or not at all;
@@ -31,6 +39,7 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pyarrow as pa
@@ -46,6 +55,7 @@ from vqe.records.mlflow_sql import (
     is_sql_store,
     write_artifacts,
 )
+from vqe.records.mlflow_store import StoreUnusable, ensure_store, rebuild_hint
 from vqe.records.parquet import CorruptRecord, read_point
 from vqe.records.paths import RecordPaths
 from vqe.records.schema import STATUS_FAILED, STATUS_OK, STATUS_REFUSED
@@ -95,6 +105,22 @@ def point_metrics(table: pa.Table, trials: int) -> dict:
     if n_ok >= 2:
         out["reward_sd"] = rewards.std(axis=0, ddof=1)
     return out
+
+
+def parent_status(summary) -> str:
+    """KILLED if the sweep was interrupted, FAILED if it stopped on an error or trials failed,
+    else FINISHED (``summary``: a SweepSummary, or None)."""
+    if summary is None:
+        return "FINISHED"
+    if summary.interrupted:
+        return "KILLED"
+    return "FAILED" if summary.failed or summary.stopped else "FINISHED"
+
+
+def one_line_text(err: BaseException) -> str:
+    """The first line of an error's message."""
+    text = str(err).strip().splitlines()
+    return text[0] if text else ""
 
 
 DRIVER = f"{socket.gethostname()}:{os.getpid()}"  # tag of the runs this process logs
@@ -157,6 +183,28 @@ def sqlite_fast_commits(db: Path) -> None:
 _FAST_DBS: set[str] = set()
 
 
+class Logged(NamedTuple):
+    """A child run found in the store: its id, status and trial counts (ok, refused, failed)."""
+
+    run_id: str
+    status: str
+    counts: tuple[int, int, int] | None  # None: a run another live driver is logging
+
+
+def trial_counts(table: pa.Table, trials: int) -> tuple[int, int, int]:
+    """(ok, refused, failed) among the first ``trials`` trials of a point's records."""
+    m = point_metrics(table, trials)
+    return m["ok"], m["refused"], m["failed"]
+
+
+def _counts_of(tags: dict) -> tuple[int, int, int] | None:
+    """The trial counts a child run's tags record (None if it has none)."""
+    try:
+        return tuple(int(tags[f"vqe.trials_{k}"]) for k in ("ok", "refused", "failed"))
+    except (KeyError, ValueError):
+        return None
+
+
 class Tracker:
     """Logs a sweep's points to MLflow as they complete (see the module docstring)."""
 
@@ -164,9 +212,11 @@ class Tracker:
         self.paths = paths
         self.uri = uri or paths.default_tracking_uri()
         self.errors: list[str] = []
+        self.logged = 0  # child runs logged (or logged again) by this tracker
         self._lock = None
+        self._db: Path | None = None
         if self.uri.startswith("sqlite:///"):
-            db = Path(self.uri[len("sqlite:///"):])
+            db = self._db = Path(self.uri[len("sqlite:///"):])
             self._lock = paths.mlflow_lock if db == paths.mlflow_db else db.with_name(
                 f".{db.name}.lock")
             self._artifacts = db.parent / "mlartifacts"
@@ -201,7 +251,8 @@ class Tracker:
         try:
             self._connect()
         except Exception as err:  # noqa: BLE001 - reported, records on disk are unaffected
-            self.errors.append(f"mlflow {self.uri}: {type(err).__name__}: {err}")
+            self.errors.append(self._connect_error(err))
+            log.warning("%s", self.errors[-1])
             while self._queue.get() is not None:
                 pass
             return
@@ -237,9 +288,12 @@ class Tracker:
             logging.getLogger(name).setLevel(logging.WARNING)
 
         with self._guard():
-            if self._lock is not None:
+            if self._db is not None:
+                repaired = ensure_store(self._db)  # before MLflow opens (or creates) it
+                if repaired:
+                    log.warning("%s", repaired)
                 self._artifacts.mkdir(parents=True, exist_ok=True)
-                sqlite_fast_commits(Path(self.uri[len("sqlite:///"):]))
+                sqlite_fast_commits(self._db)
             self.client = MlflowClient(tracking_uri=self.uri)
             # children in one transaction per batch: local SQL stores, under our lock
             self._bulk = self._lock is not None and is_sql_store(self.client)
@@ -250,6 +304,20 @@ class Tracker:
                 self._locations[exp] = self.client.get_experiment(
                     self._exp_ids[exp]).artifact_location
                 self._parents[exp] = self._parent(exp)
+
+    def _connect_error(self, err: Exception) -> str:
+        """One line: what is wrong with the store, and how to get MLflow back."""
+        if self._db is None:
+            return f"mlflow {self.uri}: {type(err).__name__}: {one_line_text(err)}"
+        if isinstance(err, OSError) or "disk is full" in str(err):  # SQLite's SQLITE_FULL
+            what = (f"cannot create or open the store {self._db}: "
+                    f"{getattr(err, 'strerror', None) or one_line_text(err)}")
+            return (f"mlflow: {what}; fix that, then run the same command (it logs every "
+                    "recorded point)")
+        what = str(err) if isinstance(err, StoreUnusable) else (
+            f"{self._db} cannot be used ({type(err).__name__}: {one_line_text(err)})")
+        return (f"mlflow: {what}; the Parquet records are unaffected: rebuild the store from "
+                f"them with `{rebuild_hint(self.paths.root)}`")
 
     def _experiment(self, name: str) -> str:
         from mlflow.exceptions import MlflowException
@@ -287,8 +355,8 @@ class Tracker:
         self.client.log_batch(run.info.run_id, params=params)
         return run.info.run_id
 
-    def _children(self, exp: str) -> dict[str, tuple[str, str]]:
-        """``{run_key: (run_id, status)}`` of the parent's children logged so far.
+    def _children(self, exp: str) -> dict[str, Logged]:
+        """``{run_key: Logged}`` of the parent's children logged so far.
 
         The first call reads them all; later calls read only runs other drivers started since
         the last call (minus a minute of slack for clocks), so a sweep of thousands of points
@@ -307,16 +375,17 @@ class Tracker:
                                            max_results=PAGE, page_token=token)
             for run in page:
                 key = run.data.tags.get("vqe.run_key", "")
-                mine = known.get(key, (None,))[0] == run.info.run_id
+                mine = key in known and known[key].run_id == run.info.run_id
                 complete = run.data.tags.get("vqe.complete") == "true"
                 if mine:
                     continue
                 if run.info.status in ("FINISHED", "FAILED") and complete and key not in known:
-                    known[key] = (run.info.run_id, run.info.status)
+                    known[key] = Logged(run.info.run_id, run.info.status,
+                                        _counts_of(run.data.tags))
                 elif _abandoned(run):
                     self.client.delete_run(run.info.run_id)
                 elif key not in known:  # another live driver is logging it (server stores)
-                    known[key] = (run.info.run_id, run.info.status)
+                    known[key] = Logged(run.info.run_id, run.info.status, None)
             token = page.token
             if not token:
                 return known
@@ -326,8 +395,11 @@ class Tracker:
             known = {exp: self._children(exp) for exp in {p.experiment for p, _ in batch}}
             children = []
             for point, table in batch:
-                if point.run_key in known[point.experiment]:
-                    continue
+                logged = known[point.experiment].get(point.run_key)
+                if logged is not None and (logged.counts is None or (
+                        table is None and logged.counts[2] == 0)):
+                    continue  # logged by a live driver, or complete then and now (done trials
+                    # never change; ``table is None``: the point was complete at sweep start)
                 if table is None:
                     try:
                         table = read_point(self.paths.point(point.experiment, point.run_key),
@@ -335,6 +407,10 @@ class Tracker:
                     except (FileNotFoundError, CorruptRecord) as err:
                         self.errors.append(f"mlflow: no records for {point.run_key}: {err}")
                         continue
+                if logged is not None:
+                    if logged.counts == trial_counts(table, point.cfg.trials):
+                        continue
+                    self.client.delete_run(logged.run_id)  # out of date: log it again
                 child, files = self._child(point, table)
                 if self._bulk:  # artifacts first: a run is never visible without them
                     child.artifact_uri = artifact_uri(self._locations[point.experiment],
@@ -343,7 +419,9 @@ class Tracker:
                     children.append(child)
                 else:
                     self._log_child(child, files)
-                known[point.experiment][point.run_key] = (child.run_id, child.status)
+                known[point.experiment][point.run_key] = Logged(child.run_id, child.status,
+                                                                _counts_of(child.tags))
+                self.logged += 1
             if children:
                 insert_runs(self.client, children)  # one transaction for the whole batch
 
@@ -403,5 +481,7 @@ class Tracker:
                 if s is not None:
                     tags += [RunTag("vqe.failed", str(s.failed)),
                              RunTag("vqe.wall_seconds", f"{s.wall_seconds:.1f}")]
+                if s is not None and s.stopped:
+                    tags.append(RunTag("vqe.stopped", s.stopped[:500]))
                 self.client.log_batch(parent, tags=tags)
-                self.client.set_terminated(parent, "FAILED" if s and s.failed else "FINISHED")
+                self.client.set_terminated(parent, parent_status(s))

@@ -91,6 +91,8 @@ class SweepSummary:
     results_dir: str = ""
     tracking_uri: str = ""
     tracking_errors: list[str] = field(default_factory=list)  # MLflow problems (records are safe)
+    interrupted: bool = False  # stopped by Ctrl-C or SIGTERM (finished trials are recorded)
+    stopped: str = ""  # the error that stopped the sweep early, one line ("" if none)
 
     @property
     def failed(self) -> int:
@@ -190,6 +192,12 @@ def _recorded(paths: RecordPaths, point: Point) -> set[int]:
     except (FileNotFoundError, CorruptRecord):
         return set()
     return _done(paths, point, trial_statuses(table))
+
+
+def _note_stop(summary: SweepSummary, err: BaseException) -> None:
+    """Record in ``summary`` why the sweep stops early (read by the MLflow parent run)."""
+    summary.interrupted = isinstance(err, KeyboardInterrupt)
+    summary.stopped = one_line(err) if not summary.interrupted else type(err).__name__
 
 
 def run_sweep(
@@ -374,10 +382,16 @@ def run_sweep(
                         continue
                     value = Outcome(STATUS_FAILED, None, f"worker lost: {one_line(value)}", 0.0)
                 record(state, trial, value)
+    except BaseException as err:
+        _note_stop(summary, err)
+        raise
     finally:
         for state in opened:  # interrupted: keep what finished, release the points
             if state.new:
-                flush(state)
+                try:
+                    flush(state)
+                except OSError as err:  # a full disk: these trials run again next time
+                    log.warning("could not write %s: %s", state.point.run_key, err)
             state.claim.release()
         pool.close()
         bar.close()
