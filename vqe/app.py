@@ -9,14 +9,20 @@
 Both modes go through the same driver (vqe.sweep) and write the same records under
 ``results_dir``. Errors a user can cause (an unknown key or experiment, a wrong type, a value out
 of range) are reported before anything is written, as one line on stderr naming the key, with
-exit status 2. Failed trials (or MLflow errors) give exit status 1 after a summary.
+exit status 2. Failed trials give exit status 1 after a summary. A machine that cannot be used
+(results_dir not a writable folder, a full disk, no Dask scheduler or tracking server at the
+given address, an unusable MLflow store) is one line saying what to fix, exit status 3. Ctrl-C
+exits 130, SIGTERM (what SLURM sends) 143; both keep every finished trial and mark the MLflow
+parent run KILLED.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import os
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from hydra.core.config_store import ConfigStore
@@ -28,7 +34,10 @@ from vqe.config import ConfigError, RunConfig
 CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
 EXIT_FAILED = 1  # some trials failed (recorded as such); the rest of the sweep ran
 EXIT_CONFIG = 2  # the configuration is wrong; nothing ran, nothing was written
+EXIT_ENVIRONMENT = 3  # the machine, filesystem, scheduler or tracking server is not usable
 EXIT_INTERRUPTED = 130  # Ctrl-C
+EXIT_TERMINATED = 143  # SIGTERM (128 + 15, what a shell reports for a process it ended)
+RESUME = "finished trials are recorded: run the same command to resume"
 
 
 def register() -> None:
@@ -44,17 +53,31 @@ class InvalidConfig(BaseException):  # noqa: N818 - BaseException: Hydra swallow
         self.err = err
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, taken like Ctrl-C: the driver's cleanup runs (vqe.sweep.driver.run_sweep)."""
+
+
+def _on_sigterm(signum, frame) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one must not cut the cleanup short
+    raise Terminated()
+
+
 class ValidateCallback(Callback):
     """Range checks (vqe.config.validate) on the composed config before Hydra writes anything.
     In a sweep, every point is checked again by the launcher before the first trial runs."""
 
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
         from vqe.sweep.compose import to_run_config
+        from vqe.sweep.preflight import EnvironmentFault, UnusableEnvironment, check_results_dir
 
         try:
-            to_run_config(config)
+            cfg = to_run_config(config)
         except _config_errors() as err:
             raise InvalidConfig(err) from err
+        try:  # before Hydra makes its folder under results_dir (writes nothing itself)
+            check_results_dir(cfg.results_dir, create=False)
+        except EnvironmentFault as err:
+            raise UnusableEnvironment(err) from err
 
     def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
         self.on_run_start(config)
@@ -68,11 +91,15 @@ def task(cfg: DictConfig) -> None:
     from vqe.sweep.driver import SweepFailed, run_sweep
     from vqe.sweep.hydra_launch import report
     from vqe.sweep.points import Point
+    from vqe.sweep.preflight import UnusableEnvironment
     from vqe.sweep.work import DEFAULT_TRIAL_FN
 
     hc = HydraConfig.get()
     point = Point(to_run_config(cfg), tuple(hc.overrides.task))
-    summary = run_sweep([point], trial_fn=hc.launcher.get("trial_fn", DEFAULT_TRIAL_FN))
+    try:
+        summary = run_sweep([point], trial_fn=hc.launcher.get("trial_fn", DEFAULT_TRIAL_FN))
+    except OSError as err:  # EnvironmentFault included; Hydra would add a line of its own
+        raise UnusableEnvironment(err) from err
     report(summary)
     if not summary.success:
         raise SweepFailed(summary)
@@ -135,26 +162,55 @@ def main(argv: list[str] | None = None) -> int:
     import hydra
 
     from vqe.sweep.driver import SweepFailed
+    from vqe.sweep.preflight import UnusableEnvironment
 
     os.environ["HYDRA_FULL_ERROR"] = "1"  # let errors reach the one-line edge below
     register()
     if argv is not None:
         sys.argv = [sys.argv[0], *argv]
     entry = hydra.main(config_path=CONF_DIR, config_name="config", version_base="1.3")(task)
+    in_main = threading.current_thread() is threading.main_thread()  # signals: main only
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
         entry()
     except SweepFailed as err:
-        print(f"vqe: {err.summary.failed} trials failed, "
-              f"{len(err.summary.tracking_errors)} MLflow errors (summary above)", file=sys.stderr)
-        return EXIT_FAILED
+        return _failed_exit(err.summary)
+    except Terminated:
+        print(f"vqe: terminated (SIGTERM); {RESUME}", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
-        print("vqe: interrupted; finished trials are recorded: run the same command to resume",
-              file=sys.stderr)
+        print(f"vqe: interrupted; {RESUME}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except UnusableEnvironment as err:
+        return _environment_exit(err.err)
     except InvalidConfig as err:
         print(f"vqe: error: {error_line(err.err)}", file=sys.stderr)
         return EXIT_CONFIG
     except _config_errors() as err:
         print(f"vqe: error: {error_line(err)}", file=sys.stderr)
         return EXIT_CONFIG
+    finally:
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
     return 0
+
+
+def _environment_exit(err: OSError) -> int:
+    """One line on what to fix (vqe.sweep.preflight), status 3: an EnvironmentFault says it
+    itself; any other OSError is the filesystem failing mid-sweep (a full disk, ...)."""
+    from vqe.sweep.preflight import EnvironmentFault, describe
+
+    line = str(err) if isinstance(err, EnvironmentFault) else f"{describe(err)}; {RESUME}"
+    print(f"vqe: error: {line}", file=sys.stderr)
+    return EXIT_ENVIRONMENT
+
+
+def _failed_exit(summary) -> int:
+    """Status 1 if trials failed; 3 if every trial ran but MLflow could not be used."""
+    if summary.failed:
+        print(f"vqe: {summary.failed} trials failed, {len(summary.tracking_errors)} MLflow "
+              "errors (summary above)", file=sys.stderr)
+        return EXIT_FAILED
+    print(f"vqe: every trial is recorded, but MLflow failed ({len(summary.tracking_errors)} "
+          "errors, above)", file=sys.stderr)
+    return EXIT_ENVIRONMENT

@@ -15,10 +15,14 @@ import concurrent.futures as cf
 import os
 from collections.abc import Callable
 from typing import Any
+from urllib.parse import urlsplit
 
 from vqe.config import ConfigError
+from vqe.sweep.preflight import EnvironmentFault
 
 BACKENDS = ("loky", "dask", "serial")
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # distributed's network protocols
+DASK_CONNECT_SECONDS = 10  # a scheduler that does not answer within this is not usable
 
 
 class Pool:
@@ -119,11 +123,16 @@ class DaskPool(Pool):
         if not address:
             raise ConfigError("launcher.address: required for launcher.backend=dask "
                               "(tcp://HOST:PORT of the scheduler)")
+        check_address(address)
         try:
-            self.client = Client(address, set_as_default=False, timeout="20s")
-        except OSError as err:
-            raise ConfigError(f"launcher.address={address!r}: cannot reach the Dask "
-                              f"scheduler ({err})") from err
+            self.client = Client(address, set_as_default=False,
+                                 timeout=f"{DASK_CONNECT_SECONDS}s")
+        except OSError as err:  # TimeoutError included
+            raise EnvironmentFault(
+                f"launcher.address={address}: no Dask scheduler answers within "
+                f"{DASK_CONNECT_SECONDS} s: start one (docs/sweeps.md, 'Where the work runs') "
+                "or correct the address; nothing was computed") from err
+        self.address = address
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.capacity = 2 * self.workers
         self._futures: dict[Any, int] = {}
@@ -134,6 +143,7 @@ class DaskPool(Pool):
 
     def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
         from distributed import wait
+        from distributed.client import FuturesCancelledError
 
         if not self._futures:
             return []
@@ -143,15 +153,39 @@ class DaskPool(Pool):
                                return_when="FIRST_COMPLETED")
         except TimeoutError:
             return []
+        except FuturesCancelledError as err:  # every task at once: the scheduler is gone
+            reasons = ", ".join(sorted({g.reason for g in err.error_groups}))
+            raise self._lost(reasons) from err
         out = []
         for fut in done:
             task_id = self._futures.pop(fut)
-            if fut.status == "finished":
-                out.append((task_id, fut.result()))
-            else:
-                out.append((task_id, fut.exception() or RuntimeError(f"dask task {fut.status}")))
+            try:
+                if fut.status == "finished":
+                    value = fut.result()
+                else:
+                    value = fut.exception() or RuntimeError(f"dask task {fut.status}")
+            except OSError as err:  # the result could not be fetched (CommClosedError)
+                raise self._lost(type(err).__name__) from err
+            except cf.CancelledError as err:
+                if self.client.status != "running":
+                    raise self._lost(f"client {self.client.status}") from err
+                value = err
+            out.append((task_id, value))
             fut.release()
         return out
+
+    def _lost(self, reason: str) -> EnvironmentFault:
+        """The one-line fault of a lost scheduler. The client's own reconnection tracebacks
+        (logged while it is closed) are silenced: this line says it all."""
+        import logging
+
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.startswith("distributed"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        return EnvironmentFault(
+            f"launcher.address={self.address}: lost the Dask scheduler mid-sweep ({reason}); "
+            "finished trials are recorded: start the scheduler again, then run the same "
+            "command to resume")
 
     def close(self) -> None:
         self.client.close()
@@ -165,8 +199,24 @@ def check_launcher(launcher) -> None:
     if launcher.backend == "dask" and not launcher.address:
         raise ConfigError("launcher.address: required for launcher.backend=dask "
                           "(tcp://HOST:PORT of the scheduler)")
+    if launcher.backend == "dask":
+        check_address(launcher.address)
     if launcher.n_jobs == 0:
         raise ConfigError("launcher.n_jobs=0 is out of range: allowed >= 1, or -1 (all cores)")
+
+
+def check_address(address: str) -> None:
+    """Raise ConfigError unless ``address`` is a scheduler URL, ``SCHEME://HOST[:PORT]``."""
+    try:
+        parts = urlsplit(address)
+        ok = (parts.scheme in DASK_SCHEMES and bool(parts.hostname) and parts.path in ("", "/")
+              and not parts.query and (parts.port is None or parts.port > 0))
+    except ValueError:  # a port that is not a number, or out of range
+        ok = False
+    if not ok:
+        raise ConfigError(f"launcher.address={address!r} is out of range: allowed "
+                          f"SCHEME://HOST:PORT with SCHEME {' | '.join(DASK_SCHEMES)} "
+                          "(e.g. tcp://127.0.0.1:8786)")
 
 
 def make_pool(backend: str, n_jobs: int = -1, address: str = "") -> Pool:

@@ -46,6 +46,7 @@ from vqe.result import EPISODE_COLUMNS
 from vqe.seeding import trial_seed
 from vqe.sweep.backends import Pool, make_pool
 from vqe.sweep.points import Point, dedupe
+from vqe.sweep.preflight import check_results_dir, check_tracking_uri
 from vqe.sweep.progress import Progress
 from vqe.sweep.work import DEFAULT_TRIAL_FN, Outcome, TrialFn, execute, one_line, resolve
 
@@ -236,6 +237,9 @@ def run_sweep(
     paths = RecordPaths.of(dirs.pop())
     summary.results_dir = str(paths.root)
     resolve(trial_fn)  # fail before anything runs if it cannot be imported
+    check_results_dir(paths.root)  # EnvironmentFault (one line) before anything runs
+    if tracking:
+        check_tracking_uri(next(iter(uris)))
 
     for exp in {p.experiment for p in points}:
         atomic.remove_stale_temps(paths.runs(exp))

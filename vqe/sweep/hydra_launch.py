@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from vqe.sweep.compose import compose_points
 from vqe.sweep.driver import SweepFailed, SweepSummary, run_sweep
+from vqe.sweep.preflight import UnusableEnvironment
 
 
 def job_overrides(loader, config: DictConfig, params: dict, quick_params: dict,
@@ -45,11 +46,14 @@ def launch(loader, config: DictConfig, jobs: Sequence[Sequence[str]], trial_fn: 
 
     points = compose_points(loader, config, jobs)
     sweep_dir = Path(str(config.hydra.sweep.dir))
-    sweep_dir.mkdir(parents=True, exist_ok=True)
-    OmegaConf.save(config, sweep_dir / "multirun.yaml")
-    (sweep_dir / "points.tsv").write_text(
-        "".join(f"{p.run_key}\t{' '.join(p.overrides)}\n" for p in points))
-    summary = run_sweep(points, trial_fn=trial_fn)
+    try:
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(config, sweep_dir / "multirun.yaml")
+        (sweep_dir / "points.tsv").write_text(
+            "".join(f"{p.run_key}\t{' '.join(p.overrides)}\n" for p in points))
+        summary = run_sweep(points, trial_fn=trial_fn)
+    except OSError as err:  # EnvironmentFault, or a disk filling up: one line (vqe.app)
+        raise UnusableEnvironment(err) from err
     report(summary)
     if not summary.success:
         raise SweepFailed(summary)

@@ -9,7 +9,10 @@ header: |
   ... narrowed / extended:             python -m vqe -m +experiment=ch5_m2_noise store.n=10,20
   ... on a Dask cluster:               ... launcher.backend=dask launcher.address=tcp://HOST:8786
   Records: <results_dir>/runs (Parquet), snapshots/, mlflow.db (make ui).
-  Exit status: 0 ok, 1 some trials failed (recorded), 2 configuration error (nothing written).
+  Exit status: 0 ok; 1 some trials failed (recorded); 2 configuration error (nothing written);
+    3 the machine is not usable (results_dir not a writable folder, disk full, no Dask scheduler
+    or tracking server answering, MLflow store unusable: python -m vqe.records.rebuild DIR);
+    130 Ctrl-C, 143 SIGTERM (finished trials kept: run the same command to resume).
 footer: |
   Experiments (+experiment=<id>): conf/experiment/. Use --hydra-help for Hydra's own flags.
 template: |
