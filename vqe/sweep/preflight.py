@@ -89,6 +89,7 @@ def check_results_dir(root: str | os.PathLike, create: bool = True) -> None:
 
 
 def _check_writable_above(root: Path) -> None:
+    """``root``, or the nearest folder above it that exists, is a folder we may write in."""
     existing = root
     while not existing.exists():
         existing = existing.parent
