@@ -34,6 +34,7 @@ import re
 import typing
 from collections.abc import Sequence
 from typing import Any
+from urllib.parse import urlsplit
 
 from vqe.config import (
     ADAPTIVE_STORES,
@@ -248,9 +249,31 @@ def _check_run(cfg: RunConfig) -> None:
            f"0..{INT64_MAX} (2^63 - 1: the records' sweep_seed column is int64)", cfg.seed)
 
 
+DASK_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx")  # distributed's network protocols
+
+
+def check_address(address: str) -> None:
+    """Raise ConfigError unless ``address`` is a scheduler URL, ``SCHEME://HOST[:PORT]``
+    (an empty address is left to the caller)."""
+    if not address:
+        return
+    try:
+        parts = urlsplit(address)
+        ok = (parts.scheme in DASK_SCHEMES and bool(parts.hostname) and parts.path in ("", "/")
+              and not parts.query and (parts.port is None or parts.port > 0))
+    except ValueError:  # a port that is not a number, or out of range
+        ok = False
+    if not ok:
+        raise ConfigError(f"launcher.address={address!r} is out of range: allowed "
+                          f"SCHEME://HOST:PORT with SCHEME {' | '.join(DASK_SCHEMES)} "
+                          "(e.g. tcp://127.0.0.1:8786)")
+
+
 def validate_launcher(launcher: LauncherConfig) -> LauncherConfig:
     """Range checks of the launcher group (one-line ConfigError naming the key)."""
     _one_of(launcher.backend, "launcher.backend", BACKENDS)
+    if launcher.backend == "dask":
+        check_address(launcher.address)
     if launcher.backend == "dask" and not launcher.address:
         raise ConfigError("launcher.address: required for launcher.backend=dask "
                           "(tcp://HOST:PORT of the scheduler)")

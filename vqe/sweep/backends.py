@@ -17,6 +17,10 @@ from collections.abc import Callable
 from typing import Any
 
 from vqe.config import BACKENDS, ConfigError
+from vqe.validation import check_address
+from vqe.sweep.preflight import EnvironmentFault
+
+DASK_CONNECT_SECONDS = 10  # a scheduler that does not answer within this is not usable
 
 
 class Pool:
@@ -117,11 +121,16 @@ class DaskPool(Pool):
         if not address:
             raise ConfigError("launcher.address: required for launcher.backend=dask "
                               "(tcp://HOST:PORT of the scheduler)")
+        check_address(address)
         try:
-            self.client = Client(address, set_as_default=False, timeout="20s")
-        except OSError as err:
-            raise ConfigError(f"launcher.address={address!r}: cannot reach the Dask "
-                              f"scheduler ({err})") from err
+            self.client = Client(address, set_as_default=False,
+                                 timeout=f"{DASK_CONNECT_SECONDS}s")
+        except OSError as err:  # TimeoutError included
+            raise EnvironmentFault(
+                f"launcher.address={address}: no Dask scheduler answers within "
+                f"{DASK_CONNECT_SECONDS} s: start one (docs/sweeps.md, 'Where the work runs') "
+                "or correct the address; nothing was computed") from err
+        self.address = address
         self.workers = max(1, sum(self.client.nthreads().values()))
         self.capacity = 2 * self.workers
         self._futures: dict[Any, int] = {}
@@ -132,6 +141,7 @@ class DaskPool(Pool):
 
     def collect(self, timeout: float | None) -> list[tuple[int, Any]]:
         from distributed import wait
+        from distributed.client import FuturesCancelledError
 
         if not self._futures:
             return []
@@ -141,15 +151,39 @@ class DaskPool(Pool):
                                return_when="FIRST_COMPLETED")
         except TimeoutError:
             return []
+        except FuturesCancelledError as err:  # every task at once: the scheduler is gone
+            reasons = ", ".join(sorted({g.reason for g in err.error_groups}))
+            raise self._lost(reasons) from err
         out = []
         for fut in done:
             task_id = self._futures.pop(fut)
-            if fut.status == "finished":
-                out.append((task_id, fut.result()))
-            else:
-                out.append((task_id, fut.exception() or RuntimeError(f"dask task {fut.status}")))
+            try:
+                if fut.status == "finished":
+                    value = fut.result()
+                else:
+                    value = fut.exception() or RuntimeError(f"dask task {fut.status}")
+            except OSError as err:  # the result could not be fetched (CommClosedError)
+                raise self._lost(type(err).__name__) from err
+            except cf.CancelledError as err:
+                if self.client.status != "running":
+                    raise self._lost(f"client {self.client.status}") from err
+                value = err
+            out.append((task_id, value))
             fut.release()
         return out
+
+    def _lost(self, reason: str) -> EnvironmentFault:
+        """The one-line fault of a lost scheduler. The client's own reconnection tracebacks
+        (logged while it is closed) are silenced: this line says it all."""
+        import logging
+
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.startswith("distributed"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+        return EnvironmentFault(
+            f"launcher.address={self.address}: lost the Dask scheduler mid-sweep ({reason}); "
+            "finished trials are recorded: start the scheduler again, then run the same "
+            "command to resume")
 
     def close(self) -> None:
         self.client.close()

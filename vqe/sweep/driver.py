@@ -39,11 +39,12 @@ from vqe.records.schema import (
     STATUS_REFUSED,
     trial_table,
 )
-from vqe.records.snapshots import is_readable, write_snapshot
+from vqe.records.snapshots import is_readable, snapshot_problem, write_snapshot
 from vqe.result import EPISODE_COLUMNS
 from vqe.seeding import trial_seed
 from vqe.sweep.backends import Pool, make_pool
 from vqe.sweep.points import Point, dedupe
+from vqe.sweep.preflight import check_results_dir, check_tracking_uri
 from vqe.sweep.progress import Progress
 from vqe.sweep.work import DEFAULT_TRIAL_FN, Outcome, TrialFn, execute, one_line, resolve
 from vqe.validation import validate_sweep
@@ -90,6 +91,8 @@ class SweepSummary:
     results_dir: str = ""
     tracking_uri: str = ""
     tracking_errors: list[str] = field(default_factory=list)  # MLflow problems (records are safe)
+    interrupted: bool = False  # stopped by Ctrl-C or SIGTERM (finished trials are recorded)
+    stopped: str = ""  # the error that stopped the sweep early, one line ("" if none)
 
     @property
     def failed(self) -> int:
@@ -164,6 +167,24 @@ def _done(paths: RecordPaths, point: Point, statuses: dict[int, str]) -> set[int
         s != STATUS_OK or is_readable(paths.snapshot(point.experiment, point.run_key, t)))}
 
 
+def _set_aside_bad_snapshots(paths: RecordPaths, point: Point, statuses: dict[int, str],
+                             done: set[int]) -> list[str]:
+    """Move the damaged snapshots of ok trials that are not ``done`` to the experiment's
+    ``.corrupt/`` folder (their trials are recomputed); one line per file moved."""
+    moved = []
+    for t, status in sorted(statuses.items()):
+        if status != STATUS_OK or t in done:
+            continue
+        file = paths.snapshot(point.experiment, point.run_key, t)
+        problem = snapshot_problem(file)
+        if problem and problem != "missing":
+            dest = quarantine(file, paths.corrupt(point.experiment), f"{point.run_key}.")
+            log.warning("damaged snapshot %s (%s) moved to %s; recomputing its trial",
+                        file, problem, dest)
+            moved.append(f"{file} ({problem})")
+    return moved
+
+
 def _recorded(paths: RecordPaths, point: Point) -> set[int]:
     """Trials of ``point`` done on disk (unlocked read; a corrupt file counts as none)."""
     try:
@@ -171,6 +192,12 @@ def _recorded(paths: RecordPaths, point: Point) -> set[int]:
     except (FileNotFoundError, CorruptRecord):
         return set()
     return _done(paths, point, trial_statuses(table))
+
+
+def _note_stop(summary: SweepSummary, err: BaseException) -> None:
+    """Record in ``summary`` why the sweep stops early (read by the MLflow parent run)."""
+    summary.interrupted = isinstance(err, KeyboardInterrupt)
+    summary.stopped = one_line(err) if not summary.interrupted else type(err).__name__
 
 
 def run_sweep(
@@ -206,6 +233,9 @@ def run_sweep(
     paths = RecordPaths.of(points[0].cfg.results_dir)
     summary.results_dir = str(paths.root)
     resolve(trial_fn)  # fail before anything runs if it cannot be imported
+    check_results_dir(paths.root)  # EnvironmentFault (one line) before anything runs
+    if tracking:
+        check_tracking_uri(next(iter(uris)))
 
     for exp in {p.experiment for p in points}:
         atomic.remove_stale_temps(paths.runs(exp))
@@ -255,7 +285,9 @@ def run_sweep(
             log.warning("corrupt record %s moved to %s; recomputing its trials", err, moved)
             summary.corrupt.append(f"{file} ({err})")
         atomic.remove_stale_temps(paths.snapshots(point.experiment, point.run_key))
-        done = _done(paths, point, trial_statuses(table))
+        statuses = trial_statuses(table)
+        done = _done(paths, point, statuses)
+        summary.corrupt += _set_aside_bad_snapshots(paths, point, statuses, done)
         todo = [t for t in range(point.cfg.trials) if t not in done]
         if not todo:
             claim.release()
@@ -350,10 +382,16 @@ def run_sweep(
                         continue
                     value = Outcome(STATUS_FAILED, None, f"worker lost: {one_line(value)}", 0.0)
                 record(state, trial, value)
+    except BaseException as err:
+        _note_stop(summary, err)
+        raise
     finally:
         for state in opened:  # interrupted: keep what finished, release the points
             if state.new:
-                flush(state)
+                try:
+                    flush(state)
+                except OSError as err:  # a full disk: these trials run again next time
+                    log.warning("could not write %s: %s", state.point.run_key, err)
             state.claim.release()
         pool.close()
         bar.close()
