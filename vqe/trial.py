@@ -16,10 +16,11 @@ import time
 
 import numpy as np
 
-from vqe.config import RunConfig, validate
+from vqe.config import LearnerConfig, RunConfig, validate
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
+from vqe.reads import declares, trial_reads
 from vqe.result import EPISODE_COLUMNS, ORIGIN_TEMPORARY, TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_KERNEL, setup_rng, stream_seed, trial_seed
@@ -66,6 +67,13 @@ def build_store(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator) ->
     return sites_store(sites, n_actions, lo, hi, q_init, **kwargs)
 
 
+def learner_parameters(lr: LearnerConfig) -> np.ndarray:
+    """The loop's learner vector (alpha, gamma, epsilon, temperature), vqe.kernels.turns. The
+    loop reads epsilon under epsilon-greedy only and the temperature under softmax only
+    (vqe.reads declares them so)."""
+    return np.array([lr.alpha, lr.gamma, lr.epsilon, lr.temperature])
+
+
 class TrialRunner:
     """The mutable state of one trial between kernel calls: store, agent, random stream."""
 
@@ -78,7 +86,7 @@ class TrialRunner:
         self.store = build_store(cfg, self.world, setup)
         self.rng = splitmix64_state(stream_seed(self.seed, STREAM_KERNEL))
         lr = cfg.learner
-        self.lp = np.array([lr.alpha, lr.gamma, lr.epsilon, lr.temperature])
+        self.lp = learner_parameters(lr)
         self.policy = POLICY_CODES[lr.policy]
         fill_uniform(self.rng, self.store.q[: n_states(self.store)], lr.q_init)
         self.pos = np.zeros(3)
@@ -128,6 +136,7 @@ def empty_episodes(n: int) -> dict[str, np.ndarray]:
     return {k: np.zeros(n, dtype=t) for k, t in EPISODE_COLUMNS.items()}
 
 
+@declares(trial_reads)
 def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
     """Run every episode of one trial; raises MemoryBudgetError for an oversized Q-Table."""
     runner = TrialRunner(cfg, trial)

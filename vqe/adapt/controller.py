@@ -123,10 +123,12 @@ class AdditionController:
         # StvExtractor + accept + stv_points (same STVs, same order, same bytes)
         self.fast = dim <= MAX_DIM if fast is None else bool(fast)
         self.extractor = StvExtractor(dim, "path")  # final runs are flagged
+        # block counting only: LBG never votes (blocks^D groups would be allocated for nothing)
         self.votes = BlockVotes(self.low, self.high, adapt.blocks, n_actions,
-                                adapt.stv_batch / n_actions, fast=self.fast)
+                                adapt.stv_batch / n_actions, fast=self.fast
+                                ) if grouping == "blocks" else None
         self.pipe = StvPipe(dim, self.low, self.high, adapt.temp_n, adapt.stv_point,
-                            self.votes if grouping == "blocks" else None, adapt.stv_batch)
+                            self.votes, adapt.stv_batch)
         self._points = np.zeros((0, dim))
         self._actions = np.zeros(0, np.int64)
         self.stage = 0
@@ -259,7 +261,8 @@ class AdditionController:
         if self.stage == 0:
             new_sites, _ = first_stage(pts, act, self.n_actions)
             new_sites = new_sites[: self.cfg.target]
-            self.votes.clear()
+            if self.votes is not None:
+                self.votes.clear()
             return self._add(sites[:0], q[:0], origin[:0], stage[:0], np.zeros(0, np.int64),
                              new_sites)
         existing = sites[origin != ORIGIN_TEMPORARY]

@@ -98,7 +98,9 @@ class AdaptiveRun:
         if self.integration:
             self.ctrl = IntegrationController(self.addition, st.q[:count], 0, a.probe)
         self.ctl = np.zeros(8, np.int64)
-        self.ctl[0], self.ctl[3], self.ctl[4] = self.chunk, a.merge_every, int(self.integration)
+        self.ctl[0], self.ctl[4] = self.chunk, int(self.integration)
+        if self.integration:  # the merge rounds' period (drive reads it for integration only)
+            self.ctl[3] = a.merge_every
         self._no_tracker = empty_tracker()
         d = w.dim
         self.trace = (np.zeros((self.chunk, d)), np.zeros((self.chunk, d)),

@@ -49,6 +49,7 @@ from vqe.nn import make_method
 from vqe.nn.brute import BruteForce
 from vqe.nn.config import NNConfig, method_params, site_params, validate_nn
 from vqe.nn.sites import make_queries, make_sites
+from vqe.reads import declares
 from vqe.seeding import STREAM_SETUP, stream_seed, trial_seed
 
 COLUMNS = {
@@ -214,6 +215,12 @@ EXTRA_COLUMNS = ("build_s", "query_s", "bytes", "recall", "index_agree", "fallba
                  "candidates", "rss_bytes", "peak_rss_bytes", "n_queries", "repeats")
 
 
+def nn_reads(cfg) -> list[str]:
+    """The keys a benchmark point reads (vqe.reads): every ``nn.*`` field and ``seed``."""
+    return [f"nn.{f.name}" for f in fields(NNConfig)] + ["seed"]
+
+
+@declares(nn_reads)
 def run_trial(cfg, trial: int):
     """The sweep driver's door (``hydra.launcher.trial_fn: vqe.nn.bench:run_trial``): the row
     of :func:`run_point` as a one-episode TrialResult. Episode columns: rewards = wall_hits = 0,
