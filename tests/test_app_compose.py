@@ -33,7 +33,8 @@ def composed_both_ways(name: str, k: int = 6):
         composer = Composer(loader, cfg)
         for job in sample:
             yield job, outcome(lambda j=job: to_dict(composer.point(j).cfg)), outcome(
-                lambda j=job: to_dict(to_run_config(loader.load_sweep_config(cfg, list(j)))))
+                lambda j=job: to_dict(to_run_config(loader.load_sweep_config(cfg, list(j)),
+                                                    list(j))))
 
 
 def outcome(fn):

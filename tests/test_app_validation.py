@@ -34,6 +34,18 @@ CASES = [
     (["-m", "+experiment=ch5_m2_noise", "store.noise=0,-1"], "store.noise=-1.0 is out of range"),
     (["-m", "+experiment=ch5_m2_noise", "store.nois=1,2"], "unknown key 'store.nois'"),
     (["-m", "+experiment=ch4_lattice,ch9_nothing"], "unknown experiment 'ch9_nothing'"),
+    # an override that no point reads (vqe.reads) would change nothing: refused
+    (["store.angle=5"], "store.angle: no point of this sweep reads it (env=model2 "
+                        "store=lattice); it is read with store=vqe"),
+    (["env.n_baits=3"], "env.n_baits: no point of this sweep reads it (env=model2 "
+                        "store=lattice); it is read with env=baitworld"),
+    (["-m", "store=lattice,qblock", "store.angle=0,5"], "store.angle: no point of this sweep"),
+    (["-m", "+experiment=ch5_m2_noise", "learner.temperature=0.5"],
+     "learner.temperature: no point of this sweep reads it (env=model2 store=vqe); it is read "
+     "with learner.policy=softmax"),
+    (["-m", "+experiment=ch6_m1_addition", "store.adapt.blocks=10"],
+     "it is read with store=addition|integration with env=model2"),
+    (["nn.method=kdtree"], "nn.method: no point of this sweep reads it"),
 ]
 
 
@@ -57,7 +69,7 @@ def test_bad_configuration_is_one_line_and_writes_nothing(tmp_path, monkeypatch,
     assert list(tmp_path.iterdir()) == []  # no results_dir, nothing in the current directory
 
 
-@pytest.mark.parametrize("index", [0, 3, 13, 18])
+@pytest.mark.parametrize("index", [0, 3, 13, 18, 23])
 def test_the_command_line_reports_the_same(tmp_path, index):
     """A few of the cases as real ``python -m vqe`` processes."""
     overrides, message = CASES[index]

@@ -45,7 +45,7 @@ def sweep_points(*arguments):
         sw = cfg.hydra.sweeper
         jobs = job_overrides(loader, cfg, dict(sw.params or {}), dict(sw.quick_params or {}),
                              list(arguments))
-        return compose_points(loader, cfg, jobs)
+        return compose_points(loader, cfg, jobs, cfg.hydra.launcher.get("trial_fn"))
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)

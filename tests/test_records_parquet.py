@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
-import sys
 
 import numpy as np
 import pyarrow as pa
@@ -13,8 +11,9 @@ import pyarrow.parquet as pq
 import pytest
 
 from vqe.config import RunConfig
+from vqe.reads import read_keys
 from vqe.records import atomic
-from vqe.records.keys import hashed_params, param_types, run_key
+from vqe.records.keys import column_params, param_types, run_key
 from vqe.records.parquet import CorruptRecord, merge, read_point, split_trials, write_point
 from vqe.records.schema import (
     CORE_NAMES,
@@ -39,41 +38,12 @@ def episodes(n: int, base: int = 0) -> dict[str, np.ndarray]:
 
 def rows(cfg: RunConfig, trial: int, status: str = STATUS_OK, n: int = 3) -> pa.Table:
     key = run_key(cfg)
-    common = dict(experiment=cfg.experiment, run_key=key, params=hashed_params(cfg), trial=trial,
+    params = column_params(cfg, read_keys(cfg))
+    common = dict(experiment=cfg.experiment, run_key=key, params=params, trial=trial,
                   seed=12345678901234567890 + trial)
     if status == STATUS_OK:
         return trial_table(**common, status=status, episodes=episodes(n, 10 * trial))
     return trial_table(**common, status=status, message="ValueError: boom")
-
-
-def test_run_key_ignores_execution_keys_and_trials_only():
-    a = RunConfig()
-    b = RunConfig(trials=3, results_dir="/elsewhere", mlflow_uri="http://x")
-    b.launcher.backend, b.launcher.n_jobs, b.budgets = "dask", 7, {"quick": {"trials": 1}}
-    assert run_key(a) == run_key(b)
-    for change in (lambda c: setattr(c.store, "n", 11), lambda c: setattr(c, "seed", 1),
-                   lambda c: setattr(c.budget, "name", "quick"),
-                   lambda c: setattr(c.learner, "epsilon", 0.2),
-                   lambda c: setattr(c, "experiment", "other")):
-        c = RunConfig()
-        change(c)
-        assert run_key(c) != run_key(a)
-    c = RunConfig()
-    c.store.angle = 5  # an int in a float field is the same configuration as 5.0
-    d = RunConfig()
-    d.store.angle = 5.0
-    assert run_key(c) == run_key(d)
-
-
-def test_run_key_is_the_same_in_another_process():
-    code = ("from vqe.config import RunConfig; from vqe.records.keys import run_key; "
-            "c = RunConfig(); c.store.n = 13; c.env.action_angle = 22.5; print(run_key(c))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env={**os.environ, "PYTHONHASHSEED": "123"})
-    c = RunConfig()
-    c.store.n, c.env.action_angle = 13, 22.5
-    assert out.stdout.strip() == run_key(c)
-    assert len(run_key(c)) == 16
 
 
 def test_schema_holds_core_columns_and_every_hashed_key():
@@ -90,6 +60,17 @@ def test_schema_holds_core_columns_and_every_hashed_key():
     assert sch.field("store.angle").type == pa.float64()
     assert sch.field("env.moving").type == pa.bool_()
     assert len(param_fields()) == len(param_types()) - 1
+
+
+def test_a_point_has_the_columns_of_the_keys_its_trial_reads():
+    cfg = RunConfig()
+    t = rows(cfg, 0)
+    assert t.schema.names[: len(CORE_NAMES)] == CORE_NAMES
+    params = [n for n in t.schema.names[len(CORE_NAMES):]]
+    assert "store.n" in params and "env.n_actions" in params and "budget" in params
+    assert not [n for n in params if n.startswith(("nn.", "store.adapt.", "store.angle"))]
+    assert t["key_version"].to_pylist() == [2] * 3 and t["snapshot"].to_pylist() == ["kept"] * 3
+    assert rows(cfg, 1, STATUS_FAILED)["snapshot"].to_pylist() == ["none"]
 
 
 def test_trial_table_values():
@@ -109,7 +90,8 @@ def test_trial_table_values():
 
 def write(path, cfg, tables):
     table = merge(None, {int(t["trial"][0].as_py()): t for t in tables})
-    write_point(path, table, run_key=run_key(cfg), config_json="{}", swept=["store.n"])
+    write_point(path, table, run_key=run_key(cfg), config_json="{}", swept=["store.n"],
+                key_json="{}")
     return table
 
 

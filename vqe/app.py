@@ -49,15 +49,32 @@ class ValidateCallback(Callback):
     In a sweep, every point is checked again by the launcher before the first trial runs."""
 
     def on_run_start(self, config: DictConfig, **kwargs) -> None:
+        self._check(config, single=True)
+
+    def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
+        self._check(config, single=False)
+
+    @staticmethod
+    def _check(config: DictConfig, single: bool) -> None:
+        """Ranges; and for a single run, the refusal of an override its point does not read
+        (a sweep's points are checked together by the launcher, vqe.sweep.compose)."""
         from vqe.sweep.compose import to_run_config
 
         try:
-            to_run_config(config)
+            cfg = to_run_config(config)
+            if single:
+                _refuse_unread_override(cfg, config)
         except _config_errors() as err:
             raise InvalidConfig(err) from err
 
-    def on_multirun_start(self, config: DictConfig, **kwargs) -> None:
-        self.on_run_start(config)
+
+def _refuse_unread_override(cfg: RunConfig, config: DictConfig) -> None:
+    from vqe.sweep.compose import refuse_unread
+    from vqe.sweep.points import Point
+
+    overrides = tuple(config.hydra.overrides.task)
+    trial_fn = config.hydra.launcher.get("trial_fn", None)
+    refuse_unread([Point(cfg, overrides, trial_fn)], [overrides])
 
 
 def task(cfg: DictConfig) -> None:
@@ -71,8 +88,10 @@ def task(cfg: DictConfig) -> None:
     from vqe.sweep.work import DEFAULT_TRIAL_FN
 
     hc = HydraConfig.get()
-    point = Point(to_run_config(cfg), tuple(hc.overrides.task))
-    summary = run_sweep([point], trial_fn=hc.launcher.get("trial_fn", DEFAULT_TRIAL_FN))
+    overrides = tuple(hc.overrides.task)
+    trial_fn = hc.launcher.get("trial_fn", DEFAULT_TRIAL_FN)
+    point = Point(to_run_config(cfg, overrides), overrides, trial_fn)
+    summary = run_sweep([point], trial_fn=trial_fn)
     report(summary)
     if not summary.success:
         raise SweepFailed(summary)

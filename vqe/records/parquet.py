@@ -20,14 +20,18 @@ import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
 from vqe.records import atomic
+from vqe.records.keys import KEY_VERSION
 from vqe.records.schema import (
     CORE_FIELDS,
     DONE_STATUSES,
     META_CONFIG,
+    META_KEY,
+    META_KEY_VERSION,
     META_RUN_KEY,
     META_SWEPT,
     META_VERSION,
     SCHEMA_VERSION,
+    SNAPSHOT_KEPT,
     STATUS_OK,
 )
 
@@ -80,14 +84,24 @@ def check(table: pa.Table, run_key: str, name: str = "table") -> None:
             raise CorruptRecord(f"{name}: non-ok trial {t} has {rows.sum()} rows")
 
 
-def trial_statuses(table: pa.Table | None) -> dict[int, str]:
-    """``{trial: status}`` of a checked table (empty for None)."""
+def _per_trial(table: pa.Table | None, column: str) -> dict[int, str]:
+    """``{trial: value of column in the trial's first row}`` (empty for None)."""
     if table is None:
         return {}
     trial = table["trial"].to_numpy()
-    status = table["status"].to_numpy(zero_copy_only=False)
+    values = table[column].to_numpy(zero_copy_only=False)
     _, first = np.unique(trial, return_index=True)
-    return {int(trial[i]): str(status[i]) for i in first}
+    return {int(trial[i]): str(values[i]) for i in first}
+
+
+def trial_statuses(table: pa.Table | None) -> dict[int, str]:
+    """``{trial: status}`` of a checked table (empty for None)."""
+    return _per_trial(table, "status")
+
+
+def snapshot_kept(table: pa.Table | None) -> dict[int, bool]:
+    """``{trial: whether its snapshot was kept}`` of a checked table (empty for None)."""
+    return {t: v == SNAPSHOT_KEPT for t, v in _per_trial(table, "snapshot").items()}
 
 
 def split_trials(table: pa.Table | None) -> dict[int, pa.Table]:
@@ -100,7 +114,9 @@ def split_trials(table: pa.Table | None) -> dict[int, pa.Table]:
 
 def merge(existing: pa.Table | None, new: dict[int, pa.Table]) -> pa.Table:
     """Existing rows plus ``new`` trials: a new trial replaces an existing one only if the
-    existing one is not done (failed); done trials are deterministic and kept as they are."""
+    existing one is not done (failed); done trials are deterministic and kept as they are.
+    Column types are unified (an extra that is int64 in one trial and float64 in another, as
+    in records migrated from the shipped files, becomes float64)."""
     parts = split_trials(existing)
     for trial, rows in new.items():
         old = parts.get(trial)
@@ -108,24 +124,35 @@ def merge(existing: pa.Table | None, new: dict[int, pa.Table]) -> pa.Table:
             parts[trial] = rows
     tables = [parts[t] for t in sorted(parts)]
     merged = pa.concat_tables(
-        [t.replace_schema_metadata(None) for t in tables], promote_options="default"
+        [t.replace_schema_metadata(None) for t in tables], promote_options="permissive"
     )
     return merged.combine_chunks()
 
 
 def write_point(
-    path: str | os.PathLike, table: pa.Table, *, run_key: str, config_json: str, swept: list[str]
+    path: str | os.PathLike, table: pa.Table, *, run_key: str, config_json: str, swept: list[str],
+    key_json: str,
 ) -> None:
-    """Atomically replace ``path`` by ``table`` (zstd, page checksums, key metadata)."""
+    """Atomically replace ``path`` by ``table`` (zstd, page checksums, key metadata:
+    ``config_json`` every leaf of the configuration, ``key_json`` what run_key hashes)."""
     meta = {
         META_RUN_KEY: run_key.encode(),
+        META_KEY_VERSION: str(KEY_VERSION).encode(),
+        META_KEY: key_json.encode(),
         META_CONFIG: config_json.encode(),
         META_SWEPT: json.dumps(sorted(swept)).encode(),
         META_VERSION: SCHEMA_VERSION.encode(),
     }
-    table = table.replace_schema_metadata(meta)
+    table = table.replace_schema_metadata(None)
     with atomic.replacing(path) as tmp:
-        pq.write_table(table, tmp, compression="zstd", write_page_checksum=True)
+        # no statistics, dictionaries or embedded Arrow schema (Parquet's own types give the
+        # same Arrow types back): a point's file is small and read whole, and these were 60 %
+        # of a 200-row file
+        with pq.ParquetWriter(tmp, table.schema, compression="zstd", write_page_checksum=True,
+                              store_schema=False, write_statistics=False,
+                              use_dictionary=False) as writer:
+            writer.write_table(table)
+            writer.add_key_value_metadata({k.decode(): v.decode() for k, v in meta.items()})
 
 
 def quarantine(path: str | os.PathLike, corrupt_dir: str | os.PathLike) -> Path:

@@ -123,7 +123,7 @@ CHILD_PARAMS = ("env.name", "env.n_actions", "env.action_angle", "env.n_baits", 
 
 
 def child_params(point) -> list[str]:
-    """The hashed keys logged as a child run's parameters."""
+    """The keys logged as a child run's parameters (those the point's trial reads)."""
     return list(dict.fromkeys([*CHILD_PARAMS, *point.swept]))
 
 
@@ -362,7 +362,7 @@ class Tracker:
             "vqe.driver": DRIVER,
             "budget": cfg.budget.name, **provenance.short_tags(),
         }
-        params = {k: str(point.params[k]) for k in child_params(point)}
+        params = {k: str(point.params[k]) for k in child_params(point) if k in point.params}
         params["trials"] = str(cfg.trials)
         metrics = []
         for name in ("reward_mean", "reward_sd", "n_states", "wall_hits_mean"):

@@ -15,6 +15,10 @@ nothing else depends on it). Anything else (``budget.name=...``, ``budgets.quick
 ``+key=...``, a value that needs OmegaConf's conversion or error message) takes Hydra's path:
 the composed config, ``OmegaConf.update`` in order, then resolution.
 tests/test_app_compose.py checks that both paths give the same configuration.
+
+Two rules of what a point is apply here, on both paths: the budget label (``custom`` when an
+override changed the named budget's sizes, vqe.budgets), and the refusal of an override that no
+point of the sweep reads (``store.angle=5`` with ``store=lattice``: :func:`refuse_unread`).
 """
 
 from __future__ import annotations
@@ -29,22 +33,26 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf, open_dict
 
-from vqe.config import RunConfig, from_dict, validate
+from vqe.budgets import relabel
+from vqe.config import ConfigError, RunConfig, from_dict, validate
+from vqe.reads import readers
+from vqe.records.keys import param_types
 from vqe.sweep.backends import check_launcher
-from vqe.sweep.points import Point
+from vqe.sweep.points import Point, override_key
 
 _INTERP = re.compile(r"\$\{[^}]*\}?")
 _NAME = re.compile(r"[A-Za-z_]\w*")
 
 
-def to_run_config(cfg: DictConfig) -> RunConfig:
-    """The validated RunConfig of a composed config (its ``hydra`` node is ignored).
+def to_run_config(cfg: DictConfig, overrides: Sequence[str] = ()) -> RunConfig:
+    """The validated RunConfig of a composed config (its ``hydra`` node is ignored), budget
+    labelled after ``overrides`` (the lines it was composed with, vqe.budgets).
 
     Raises ConfigError (ranges), or OmegaConf errors for unresolvable interpolations."""
     if "hydra" in cfg:
         cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "hydra"])
     data = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=True)
-    return _checked(from_dict(data))
+    return relabel(_checked(from_dict(data)), overrides)
 
 
 def _checked(cfg: RunConfig) -> RunConfig:
@@ -97,12 +105,13 @@ def _convert(value: Any, typ: type) -> Any:
 
 
 class Composer:
-    """Composes jobs of one sweep (see the module docstring); caches per group choices."""
+    """Composes jobs of one sweep (see the module docstring); caches per group choices.
+    ``trial_fn``: the sweep's trial function (its declared reads make the points' keys)."""
 
-    def __init__(self, loader, master: DictConfig) -> None:
+    def __init__(self, loader, master: DictConfig, trial_fn=None) -> None:
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
-        self.loader, self.master = loader, master
+        self.loader, self.master, self.trial_fn = loader, master, trial_fn
         self.parser = OverridesParser.create(config_loader=loader)
         self._parsed: dict[str, Any] = {}
         self._is_plain: dict[str, bool] = {}
@@ -140,13 +149,13 @@ class Composer:
         cfg, resolved, interps = self._base(structural)
         data = self._fast(resolved, interps, plain)
         if data is not None:
-            run_cfg = _checked(from_dict(data))
+            run_cfg = relabel(_checked(from_dict(data)), overrides)
         else:
             cfg = copy.deepcopy(cfg)
             for o in plain:
                 OmegaConf.update(cfg, o.key_or_group, o.value(), merge=True)
-            run_cfg = to_run_config(cfg)
-        return Point(run_cfg, tuple(overrides))
+            run_cfg = to_run_config(cfg, overrides)
+        return Point(run_cfg, tuple(overrides), self.trial_fn)
 
     @staticmethod
     def _fast(resolved: dict, interps: set, plain: list) -> dict | None:
@@ -168,8 +177,25 @@ class Composer:
         return data if data is not None else _copy(resolved)
 
 
-def compose_points(loader, master: DictConfig, job_overrides: Sequence[Sequence[str]]
-                   ) -> list[Point]:
-    """One validated Point per job (raises on the first job that does not compose or validate)."""
-    composer = Composer(loader, master)
-    return [composer.point(job) for job in job_overrides]
+def compose_points(loader, master: DictConfig, job_overrides: Sequence[Sequence[str]],
+                   trial_fn=None) -> list[Point]:
+    """One validated Point per job (raises on the first job that does not compose or validate,
+    or on an override no point reads)."""
+    composer = Composer(loader, master, trial_fn)
+    points = [composer.point(job) for job in job_overrides]
+    refuse_unread(points, job_overrides)
+    return points
+
+
+def refuse_unread(points: Sequence[Point], job_overrides: Sequence[Sequence[str]]) -> None:
+    """ConfigError naming the first override of a configuration key that no point reads
+    (vqe.reads): it would change nothing, and a user who typed it expects it to."""
+    read = set().union(*(p.reads for p in points))
+    keys = param_types()
+    for job in job_overrides:
+        for line in job:
+            key = override_key(line)
+            if key in keys and key not in read:
+                ran = sorted({f"env={p.cfg.env.name} store={p.cfg.store.name}" for p in points})
+                raise ConfigError(f"{key}: no point of this sweep reads it ({'; '.join(ran)}); "
+                                  f"it is read with {readers(key)}")

@@ -25,11 +25,13 @@ import pyarrow as pa
 from vqe.config import ConfigError
 from vqe.records import atomic
 from vqe.records.locks import Claim
+from vqe.records.migrate import legacy_files
 from vqe.records.parquet import (
     CorruptRecord,
     merge,
     quarantine,
     read_point,
+    snapshot_kept,
     trial_statuses,
     write_point,
 )
@@ -91,6 +93,7 @@ class SweepSummary:
     results_dir: str = ""
     tracking_uri: str = ""
     tracking_errors: list[str] = field(default_factory=list)  # MLflow problems (records are safe)
+    legacy: list[str] = field(default_factory=list)  # point files keyed by an older key rule
 
     @property
     def failed(self) -> int:
@@ -111,6 +114,12 @@ class SweepSummary:
 
     def lines(self, max_failures: int = 10) -> list[str]:
         out = [f"sweep: {self.headline()}"]
+        if self.points and self.points_before == self.points:
+            out.append("sweep: every point is recorded: nothing to run")
+        if self.legacy:
+            out.append(f"records: {len(self.legacy)} point files under {self.results_dir}/runs "
+                       f"are keyed by an older rule and not reused (e.g. {self.legacy[0]}); "
+                       f"`python -m vqe.records.migrate {self.results_dir}` re-keys them")
         for f in self.failures[:max_failures]:
             out.append(f"failed: {f.experiment} {f.run_key} trial {f.trial}: {f.message}")
         if self.failed > max_failures:
@@ -159,10 +168,13 @@ def _check_result(outcome: Outcome, point: Point, trial: int) -> Outcome:
     return outcome
 
 
-def _done(paths: RecordPaths, point: Point, statuses: dict[int, str]) -> set[int]:
-    """Trials recorded as done whose snapshot (ok trials) is there too."""
-    return {t for t, s in statuses.items() if s in DONE_STATUSES and (
-        s != STATUS_OK or is_readable(paths.snapshot(point.experiment, point.run_key, t)))}
+def _done(paths: RecordPaths, point: Point, table: pa.Table | None) -> set[int]:
+    """Trials recorded as done whose snapshot is there too, if one was kept (ok trials): a
+    kept snapshot that is missing or unreadable is lost, and its trial is run again."""
+    kept = snapshot_kept(table)
+    return {t for t, s in trial_statuses(table).items() if s in DONE_STATUSES and (
+        s != STATUS_OK or not kept[t]
+        or is_readable(paths.snapshot(point.experiment, point.run_key, t)))}
 
 
 def _recorded(paths: RecordPaths, point: Point) -> set[int]:
@@ -171,7 +183,18 @@ def _recorded(paths: RecordPaths, point: Point) -> set[int]:
         table = read_point(paths.point(point.experiment, point.run_key), point.run_key)
     except (FileNotFoundError, CorruptRecord):
         return set()
-    return _done(paths, point, trial_statuses(table))
+    return _done(paths, point, table)
+
+
+def plan(points: Sequence[Point]) -> dict[str, list[int]]:
+    """``{run_key: trials a sweep of these points would run}`` from what ``results_dir``
+    holds (points deduplicated; unlocked reads, so another driver may take some first)."""
+    points = dedupe(points)
+    if not points:
+        return {}
+    paths = RecordPaths.of(points[0].cfg.results_dir)
+    return {p.run_key: [t for t in range(p.cfg.trials) if t not in _recorded(paths, p)]
+            for p in points}
 
 
 def run_sweep(
@@ -213,6 +236,8 @@ def run_sweep(
 
     for exp in {p.experiment for p in points}:
         atomic.remove_stale_temps(paths.runs(exp))
+        keys = {p.run_key for p in points if p.experiment == exp}
+        summary.legacy += [str(f) for f in legacy_files(paths.runs(exp), skip=keys)]
     done_before = {p.run_key: _recorded(paths, p) for p in points}
     complete = [p for p in points if set(range(p.cfg.trials)) <= done_before[p.run_key]]
     summary.points_before = len(complete)
@@ -259,7 +284,7 @@ def run_sweep(
             log.warning("corrupt record %s moved to %s; recomputing its trials", err, moved)
             summary.corrupt.append(f"{file} ({err})")
         atomic.remove_stale_temps(paths.snapshots(point.experiment, point.run_key))
-        done = _done(paths, point, trial_statuses(table))
+        done = _done(paths, point, table)
         todo = [t for t in range(point.cfg.trials) if t not in done]
         if not todo:
             claim.release()
@@ -273,7 +298,7 @@ def run_sweep(
         p = state.point
         merged = merge(state.table, state.new)
         write_point(paths.point(p.experiment, p.run_key), merged, run_key=p.run_key,
-                    config_json=p.config_json, swept=list(p.swept))
+                    config_json=p.config_json, swept=list(p.swept), key_json=p.key_json)
         state.table, state.new, state.last_flush = merged, {}, time.monotonic()
 
     def record(state: _Open, trial: int, outcome: Outcome) -> None:

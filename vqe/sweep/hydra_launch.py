@@ -43,7 +43,7 @@ def launch(loader, config: DictConfig, jobs: Sequence[Sequence[str]], trial_fn: 
     """Compose + validate all jobs, save the sweep config, run the sweep; JobReturn per job."""
     from hydra.core.utils import JobReturn, JobStatus
 
-    points = compose_points(loader, config, jobs)
+    points = compose_points(loader, config, jobs, trial_fn)
     sweep_dir = Path(str(config.hydra.sweep.dir))
     sweep_dir.mkdir(parents=True, exist_ok=True)
     OmegaConf.save(config, sweep_dir / "multirun.yaml")

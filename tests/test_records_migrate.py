@@ -1,0 +1,190 @@
+"""Migration of records keyed by rule 1 (vqe.records.migrate), snapshot markers, regeneration.
+
+A results dir is written the way the rule-1 driver wrote it (every leaf a column and in the
+key, one file per point, snapshots by old key), with two old points that rule 2 makes one;
+the migration must keep every row under the new keys, move the snapshots, and leave nothing
+for a resumed sweep to run.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+
+from vqe.config import RunConfig
+from vqe.records.keys import KEY_VERSION, canonical_json, leaf_params
+from vqe.records.migrate import MigrationError, legacy_files, legacy_key, main, migrate
+from vqe.records.paths import RecordPaths
+from vqe.records.regenerate import RegenerateError, command, regenerate
+from vqe.records.schema import META_CONFIG, META_RUN_KEY, META_SWEPT, META_VERSION, trial_table
+from vqe.records.snapshots import npz_bytes, read_snapshot, write_snapshot
+from vqe.sweep import Point, run_sweep
+from vqe.sweep.driver import plan
+from vqe.trial import run_trial
+
+DETERMINISTIC = ["trial", "seed", "episode", "rewards", "wall_hits", "n_states",
+                 "store_bytes", "status"]
+
+
+def tiny(n: int = 4, angle: float = 0.0, turns: int = 5000, trials: int = 2,
+         results_dir="results") -> RunConfig:
+    """A Model II Q-Table at the quick row's sizes of conf/config.yaml (so its label stays)."""
+    cfg = RunConfig(experiment="tiny", trials=trials, results_dir=str(results_dir))
+    cfg.budget.name, cfg.budget.episodes, cfg.budget.turns = "quick", 3, turns
+    cfg.store.n, cfg.store.angle = n, angle
+    cfg.launcher.backend, cfg.launcher.progress, cfg.launcher.tracking = "serial", False, False
+    return cfg
+
+
+def write_rule1(root: Path, cfg: RunConfig, trials=(0, 1), snapshots=True) -> str:
+    """The point file and snapshots the rule-1 driver wrote for ``cfg``; returns its key."""
+    paths = RecordPaths.of(root)
+    key, params = legacy_key(cfg), leaf_params(cfg)
+    parts = []
+    for t in trials:
+        r = run_trial(cfg, t)
+        parts.append(trial_table(experiment=cfg.experiment, run_key=key, params=params,
+                                 trial=t, seed=r.seed, status="ok", episodes=r.episodes)
+                     .drop_columns(["key_version", "snapshot"]))
+        if snapshots:
+            write_snapshot(paths.snapshot(cfg.experiment, key, t), r.snapshot)
+    meta = {META_RUN_KEY: key.encode(), META_CONFIG: canonical_json(params).encode(),
+            META_SWEPT: b'["store.n"]', META_VERSION: b"1"}
+    table = pa.concat_tables(parts).replace_schema_metadata(meta)
+    path = paths.point(cfg.experiment, key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(table, path, compression="zstd")
+    return key
+
+
+def rows_by_trial(root: Path) -> dict[tuple, list]:
+    """{(store.n, trial): deterministic rows} over every point file under ``root``."""
+    out = {}
+    for f in sorted(Path(root, "runs").glob("experiment=*/*.parquet")):
+        t = pq.read_table(f)
+        for trial in pc.unique(t["trial"]).to_pylist():
+            part = t.filter(pc.equal(t["trial"], trial)).sort_by("episode")
+            out[(part["store.n"][0].as_py(), trial)] = part.select(DETERMINISTIC).to_pylist()
+    return out
+
+
+def fail_if_called(cfg, trial):
+    raise AssertionError(f"trial {trial} ran: the records should have been reused")
+
+
+@pytest.fixture
+def old_dir(tmp_path):
+    root = tmp_path / "results"
+    keys = {write_rule1(root, tiny(4, results_dir=root)),
+            write_rule1(root, tiny(4, angle=35.0, results_dir=root), trials=(1, 2)),
+            write_rule1(root, tiny(5, results_dir=root)),
+            write_rule1(root, tiny(6, turns=2000, results_dir=root), trials=(0,))}
+    assert len(keys) == 4  # rule 1 hashed store.angle, which a Q-Table never reads
+    return root
+
+
+def test_migration_keeps_every_row_under_the_new_keys(old_dir, capsys):
+    before = rows_by_trial(old_dir)
+    assert len(legacy_files(old_dir / "runs" / "experiment=tiny")) == 4
+    assert main([str(old_dir)]) == 0
+    assert "4 points of rule 1 -> 3 points of rule 2" in capsys.readouterr().out
+    assert rows_by_trial(old_dir) == before  # every trial, once (trial 1 of n=4 was twice)
+    files = sorted(Path(old_dir, "runs", "experiment=tiny").glob("*.parquet"))
+    assert len(files) == 3 and not legacy_files(files[0].parent)
+    paths = RecordPaths.of(old_dir)
+    for f in files:
+        t = pq.read_table(f)
+        meta = t.schema.metadata
+        cfg_json = json.loads(meta[META_CONFIG])
+        assert len(cfg_json) == len(leaf_params(RunConfig()))  # provenance: every leaf
+        assert set(t["key_version"].to_pylist()) == {KEY_VERSION}
+        assert set(t["snapshot"].to_pylist()) == {"kept"}
+        assert "nn.method" not in t.column_names and "store.n" in t.column_names
+        for trial in set(t["trial"].to_pylist()):  # snapshots moved with their trials
+            assert paths.snapshot("tiny", f.stem, trial).is_file()
+    assert not [p for p in (old_dir / "snapshots" / "experiment=tiny").iterdir()
+                if p.name not in {f.stem for f in files}]
+    labels = {pq.read_table(f)["budget"][0].as_py() for f in files}
+    assert labels == {"quick", "custom"}  # turns=2000 is not the quick row's 5000
+    assert migrate(old_dir).files == 0  # idempotent
+
+
+def test_a_resumed_sweep_after_migration_runs_nothing(old_dir):
+    migrate(old_dir)
+    points = [Point(tiny(4, trials=3, results_dir=old_dir)),
+              Point(tiny(5, results_dir=old_dir))]
+    assert plan(points) == {points[0].run_key: [], points[1].run_key: []}
+    summary = run_sweep(points, trial_fn=fail_if_called)
+    assert summary.trials_run == 0 and summary.points_before == 2
+    assert "sweep: every point is recorded: nothing to run" in summary.lines()
+    assert not summary.legacy
+
+
+def test_the_driver_points_at_the_migration_for_rule_1_files(old_dir):
+    summary = run_sweep([Point(tiny(7, trials=1, results_dir=old_dir))])
+    assert len(summary.legacy) == 4
+    assert any("python -m vqe.records.migrate" in line for line in summary.lines())
+
+
+def test_conflicting_trials_stop_the_migration_before_any_write(old_dir):
+    f = RecordPaths.of(old_dir).point("tiny", legacy_key(tiny(4, angle=35.0)))
+    t = pq.read_table(f)
+    bumped = pc.add(t["rewards"], pa.scalar(1, pa.int64()))
+    pq.write_table(t.set_column(t.schema.get_field_index("rewards"), "rewards", bumped), f)
+    snapshot_files = sorted(Path(old_dir).rglob("*.npz"))
+    with pytest.raises(MigrationError, match="trial 1 differs"):
+        migrate(old_dir)
+    assert len(legacy_files(f.parent)) == 4 and len(list(f.parent.glob("*.parquet"))) == 4
+    assert sorted(Path(old_dir).rglob("*.npz")) == snapshot_files
+
+
+def test_a_file_that_is_not_a_vqe_record_is_refused(old_dir):
+    f = RecordPaths.of(old_dir).point("tiny", legacy_key(tiny(5)))
+    t = pq.read_table(f)
+    pq.write_table(t.set_column(t.schema.get_field_index("store.n"), "store.n",
+                                pa.array([9] * t.num_rows)), f)
+    with pytest.raises(MigrationError, match="do not hash to it"):
+        migrate(old_dir)
+
+
+def test_snapshots_not_kept_count_as_recorded_and_can_be_regenerated(tmp_path):
+    root = tmp_path / "results"
+    cfg = tiny(5, results_dir=root)
+    write_rule1(root, cfg, snapshots=False)
+    migrate(root, snapshots_kept=False)
+    (point,) = [Point(cfg)]
+    assert plan([point]) == {point.run_key: []}  # no snapshot, never kept: recorded
+    paths = RecordPaths.of(root)
+    snap = regenerate(root, point.run_key, 1)
+    assert snap == paths.snapshot("tiny", point.run_key, 1)
+    assert npz_bytes(read_snapshot(snap)) == npz_bytes(run_trial(cfg, 1).snapshot.arrays())
+    table = pq.read_table(paths.point("tiny", point.run_key))
+    kept = dict(zip(table["trial"].to_pylist(), table["snapshot"].to_pylist(), strict=True))
+    assert kept == {0: "none", 1: "kept"}
+    snap.unlink()  # now a kept snapshot is lost: its trial is recomputed, the other is not
+    assert plan([point]) == {point.run_key: [1]}
+    assert command(root, point.run_key, 1) == (
+        f"python -m vqe.records.regenerate {root} {point.run_key} --trial 1")
+
+
+def test_regeneration_refuses_a_rerun_that_disagrees_with_the_record(tmp_path):
+    root = tmp_path / "results"
+    cfg = tiny(5, results_dir=root)
+    write_rule1(root, cfg, snapshots=False)
+    migrate(root, snapshots_kept=False)
+    f = RecordPaths.of(root).point("tiny", Point(cfg).run_key)
+    t = pq.read_table(f)
+    meta = t.schema.metadata
+    wrong = pc.add(t["rewards"], pa.scalar(1, pa.int64()))
+    t = t.set_column(t.schema.get_field_index("rewards"), "rewards", wrong)
+    pq.write_table(t.replace_schema_metadata(meta), f)
+    with pytest.raises(RegenerateError, match="other rewards"):
+        regenerate(root, Point(cfg).run_key, 0)
+    assert not list(Path(root).rglob("*.npz"))
+    assert np.all(pq.read_table(f)["snapshot"].to_numpy(zero_copy_only=False) == "none")
