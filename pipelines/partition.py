@@ -24,6 +24,7 @@ from scipy.spatial import cKDTree
 from pipelines import figures
 from pipelines.derive import param
 from pipelines.load import experiment_frame, find_snapshots, load_records, load_snapshot, run_params
+from vqe.records.regenerate import command as regenerate_command
 
 ORIGIN_MARKERS = {0: ("s", "cell"), 1: ("o", "arranged"), 2: ("^", "radius"),
                   3: ("x", "temporary"), 4: ("D", "added"), 5: ("*", "merged")}
@@ -145,11 +146,13 @@ def pick(df: pd.DataFrame, results, experiment: str, where: dict, budget=None):
     """The first run point (by run_key) of ``experiment`` matching ``where`` that has a snapshot.
 
     ``where`` maps a parameter to a value, or to "min" / "max" (the smallest / largest level
-    recorded). Returns (snapshot, params, run_key, trial) or None.
+    recorded). Returns (snapshot, params, run_key, trial), or a one-line reason when there is
+    none: no matching run, or how to regenerate the first matching run's snapshot (records may
+    be kept without snapshots, like results/thesis: vqe.records.regenerate reruns one trial).
     """
     sub, _ = experiment_frame(df, experiment, budget)
     if sub.empty:
-        return None
+        return f"{experiment}: no run recorded"
     for key, value in where.items():
         col = param(sub, key)
         if value in ("min", "max"):
@@ -161,14 +164,19 @@ def pick(df: pd.DataFrame, results, experiment: str, where: dict, budget=None):
             first = snaps.sort_values("trial").iloc[0]
             return (load_snapshot(first["path"]), run_params(sub, run_key), run_key,
                     int(first["trial"]))
-    return None
+    ok = sub[sub["status"] == "ok"]
+    if ok.empty:
+        return f"{experiment}: no run recorded"
+    first = ok.sort_values(["run_key", "trial"]).iloc[0]
+    return (f"{experiment}: no snapshot kept; regenerate one: "
+            f"{regenerate_command(results, first['run_key'], int(first['trial']))}")
 
 
 def _one(out, chapter, name, title, found, experiment, keep=None, budget="-"):
     fig, axes = figures.new(width=7.4, height=5.0)
-    if found is None:
-        figures.empty_axes(axes[0, 0], f"{experiment}: no snapshot recorded")
-        cap = f"experiment {experiment} | budget {budget} | no snapshot"
+    if isinstance(found, str):
+        figures.empty_axes(axes[0, 0], found.replace("; ", ";\n"))
+        cap = f"experiment {experiment} | budget {budget} | {found}"
     else:
         snap, params, run_key, trial = found
         env, angle = _env(params)
@@ -239,11 +247,12 @@ def integration_figures(df, results, out, chapter="ch7", budget=None) -> list:
                  "Fig. 7.2: greedy actions on the VQEs after integration (Model I)", after,
                  "ch7_integration")]
     fig, axes = figures.new(ncols=2, width=5.4, height=4.6)
-    if before is None or after is None:
+    if isinstance(before, str) or isinstance(after, str):
         for ax in axes[0]:
             figures.empty_axes(ax, "ch7_integration: snapshots of addition and integration "
                                    "runs needed")
-        cap = "experiment ch7_integration | no snapshots"
+        cap = "experiment ch7_integration | " + " | ".join(
+            x for x in (before, after) if isinstance(x, str))
     else:
         for ax, (snap, params, _, _), label in ((axes[0, 0], before, "before: addition"),
                                                 (axes[0, 1], after, "after: integration")):
@@ -263,13 +272,22 @@ def integration_figures(df, results, out, chapter="ch7", budget=None) -> list:
 def _pick_file(results, run_key: str, trial: int | None):
     snaps = find_snapshots(results, run_key)
     if snaps.empty:
-        raise FileNotFoundError(f"no snapshot for run_key {run_key} under {results}/snapshots")
+        raise FileNotFoundError(f"no snapshot for run_key {run_key} under {results}/snapshots"
+                                f"{_regenerate_hint(results, run_key, trial)}")
     if trial is None:
         return snaps.sort_values("trial").iloc[0]
     if not (snaps["trial"] == trial).any():
         raise FileNotFoundError(f"run_key {run_key} has no snapshot for trial {trial}: "
-                                f"trials {sorted(snaps['trial'])}")
+                                f"trials {sorted(snaps['trial'])}"
+                                f"{_regenerate_hint(results, run_key, trial)}")
     return snaps[snaps["trial"] == trial].iloc[0]
+
+
+def _regenerate_hint(results, run_key: str, trial: int | None) -> str:
+    """``; regenerate it: <command>`` when ``run_key`` has records (else nothing)."""
+    if not list(Path(results, "runs").glob(f"experiment=*/{run_key}.parquet")):
+        return ""
+    return f"; regenerate it: {regenerate_command(results, run_key, trial or 0)}"
 
 
 def show(results, run_key: str, trial: int | None = None, resolution: int = RESOLUTION):

@@ -47,7 +47,9 @@ def per_trial(df: pd.DataFrame, by: Sequence[str], metric: str = "rewards",
     """One value per (by..., trial): ``how`` (mean | max | sum) of ``metric`` over ``window``.
 
     The window is taken per run point, from that point's number of episodes. Only trials that
-    ran (status "ok") count. Columns: ``by`` + ``run_key``, ``trial``, ``value``.
+    ran (status "ok") count. Columns: ``by`` + ``run_key``, ``trial``, ``value``; rows ordered
+    by ``by``, trial and value, never by run_key, so that a bootstrap over a group pooling
+    several run points draws the same resamples whatever the keys are (vqe.records.keys).
     """
     df = ok_rows(df)
     by = list(by)
@@ -60,7 +62,7 @@ def per_trial(df: pd.DataFrame, by: Sequence[str], metric: str = "rewards",
     kept = pd.concat(parts)
     out = (kept.groupby(by + ["run_key", "trial"], dropna=False)[metric].agg(how)
            .rename("value").reset_index())
-    return out
+    return out.sort_values(by + ["trial", "value"], kind="stable").reset_index(drop=True)
 
 
 def groups_of(table: pd.DataFrame, key: str) -> dict:
