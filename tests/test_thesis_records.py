@@ -1,0 +1,63 @@
+"""results/thesis is an ordinary results dir (issue 14 item 2): the driver's layout, rule-2
+keys, records without snapshots that count as recorded. Rerunning a thesis experiment at the
+thesis budget against it runs nothing; asking for 12 trials runs only the two new ones."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pyarrow.compute as pc
+import pyarrow.parquet as pq
+import pytest
+from test_configs import EXPERIMENTS, sweep_points
+
+from vqe.records.keys import KEY_VERSION
+from vqe.records.migrate import legacy_files
+from vqe.sweep import run_sweep
+from vqe.sweep.driver import plan
+
+THESIS = Path(__file__).resolve().parents[1] / "results" / "thesis"
+
+
+def fail_if_called(cfg, trial):
+    raise AssertionError(f"trial {trial} ran: results/thesis should have it")
+
+
+@pytest.fixture(params=["ch6_m1_addition", "ch5_m2_noise"])
+def copied(request, tmp_path):
+    """One shipped experiment's records, copied into a fresh results dir."""
+    name = request.param
+    shutil.copytree(THESIS / "runs" / f"experiment={name}",
+                    tmp_path / "runs" / f"experiment={name}")
+    return name, tmp_path
+
+
+def test_a_thesis_experiment_rerun_against_its_records_runs_nothing(copied):
+    name, root = copied
+    points = sweep_points(f"+experiment={name}", "budget=thesis", f"results_dir={root}",
+                          "launcher.tracking=false", "launcher.progress=false",
+                          "launcher.backend=serial")
+    assert plan(points) == {p.run_key: [] for p in points}
+    summary = run_sweep(points, trial_fn=fail_if_called)
+    assert summary.trials_run == 0 and summary.points_before == len(points)
+    assert "sweep: every point is recorded: nothing to run" in summary.lines()
+    assert not (root / "snapshots").exists()  # never kept, and nothing was recomputed
+    more = sweep_points(f"+experiment={name}", "budget=thesis", f"results_dir={root}",
+                        "trials=12")
+    assert plan(more) == {p.run_key: [10, 11] for p in more}
+
+
+def test_results_thesis_holds_one_rule_2_file_per_point():
+    for name in EXPERIMENTS:
+        folder = THESIS / "runs" / f"experiment={name}"
+        files = sorted(folder.glob("*.parquet"))
+        assert files and not legacy_files(folder), name
+        keys = {p.run_key for p in sweep_points(f"+experiment={name}", "budget=thesis")}
+        assert {f.stem for f in files} == keys, name  # every point of the sweep, no other
+        sample = pq.read_table(files[0])
+        assert set(sample["key_version"].to_pylist()) == {KEY_VERSION}
+        assert set(sample["budget"].to_pylist()) == {"thesis"}
+        ok = sample.filter(pc.equal(sample["status"], "ok"))
+        assert set(ok["snapshot"].to_pylist()) <= {"none"}  # the snapshots are not shipped
+    assert not (THESIS / "snapshots").exists()
