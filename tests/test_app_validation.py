@@ -83,6 +83,18 @@ CASES = [
     (["-m", "results_dir=A,B"], "results_dir: one value per sweep, got 2"),
     (["-m", "mlflow_uri=sqlite:///a.db,sqlite:///b.db"], "mlflow_uri: one value per sweep"),
     (["-m", "launcher.n_jobs=1,2"], "launcher.n_jobs: one value per sweep"),
+    # an override that no point reads (vqe.reads) would change nothing: refused
+    (["store.angle=5"], "store.angle: no point of this sweep reads it (env=model2 "
+                        "store=lattice); it is read with store=vqe"),
+    (["env.n_baits=3"], "env.n_baits: no point of this sweep reads it (env=model2 "
+                        "store=lattice); it is read with env=baitworld"),
+    (["-m", "store=lattice,qblock", "store.angle=0,5"], "store.angle: no point of this sweep"),
+    (["-m", "+experiment=ch5_m2_noise", "learner.temperature=0.5"],
+     "learner.temperature: no point of this sweep reads it (env=model2 store=vqe); it is read "
+     "with learner.policy=softmax"),
+    (["-m", "+experiment=ch6_m1_addition", "store.adapt.blocks=10"],
+     "it is read with store=addition|integration with env=model2"),
+    (["nn.method=kdtree"], "nn.method: no point of this sweep reads it"),
 ]
 
 
@@ -114,7 +126,7 @@ def case(override: str) -> int:
 # a few of each kind, issue 14's included
 CLI_CASES = [0, 3, 13, 18] + [case(o) for o in ("seed=0,1,99999999999999999999999",
                                                 "store.noise=inf", "store.adapt.lbg_step=2.0",
-                                                "results_dir=A,B")]
+                                                "results_dir=A,B", "store.angle=5")]
 
 
 @pytest.mark.parametrize("index", CLI_CASES)

@@ -17,8 +17,8 @@ from collections.abc import Callable
 from typing import Any
 
 from vqe.config import BACKENDS, ConfigError
-from vqe.validation import check_address
 from vqe.sweep.preflight import EnvironmentFault
+from vqe.validation import check_address
 
 DASK_CONNECT_SECONDS = 10  # a scheduler that does not answer within this is not usable
 
