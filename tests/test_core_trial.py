@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import vqe.trial
-from vqe.config import BudgetConfig, ConfigError, EnvConfig, RunConfig, StoreConfig, validate
+from vqe.config import BudgetConfig, ConfigError, EnvConfig, RunConfig, StoreConfig
 from vqe.result import ORIGIN_RADIUS
 from vqe.stores import MemoryBudgetError, lattice_bytes, radius_store
 from vqe.stores.index import brute_nearest
 from vqe.trial import TrialRunner, run_trial
+from vqe.validation import validate
 
 
 def cfg(env="model2", store="vqe", seed=0, **store_kw):

@@ -63,7 +63,7 @@ def _on_sigterm(signum, frame) -> None:
 
 
 class ValidateCallback(Callback):
-    """Range checks (vqe.config.validate) on the composed config before Hydra writes anything.
+    """Range checks (vqe.validation.validate) on the composed config before Hydra writes anything.
     In a sweep, every point is checked again by the launcher before the first trial runs."""
 
     def on_run_start(self, config: DictConfig, **kwargs) -> None:

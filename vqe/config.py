@@ -1,12 +1,12 @@
-"""Typed configuration schemas (Hydra structured configs) and their range checks.
+"""Typed configuration schemas (Hydra structured configs).
 
 Every value the thesis states, and every value ``../shared/SPEC.md`` pins, is a field here with
 that value as its default. YAML files under ``conf/`` select and override them; the schemas are
 registered in Hydra's ConfigStore so that an unknown key or a wrong type fails at composition.
 Ranges (epsilon in [0, 1], ...) and everything else the schemas cannot express are checked by
-:func:`vqe.validation.validate` (also importable from here as ``vqe.config.validate``), which
-raises :class:`ConfigError` with a one-line message naming the key and what is allowed. The
-allowed-value lists of every group live here, so that any module can import them cheaply.
+:func:`vqe.validation.validate`, which raises :class:`ConfigError` with a one-line message
+naming the key and what is allowed. The allowed-value lists of every group live here, so that
+any module can import them cheaply.
 """
 
 from __future__ import annotations
@@ -184,17 +184,6 @@ class RunConfig:
 
 # Keys that say where or how a run executes, not what it computes: excluded from run_key.
 EXECUTION_KEYS = ("results_dir", "mlflow_uri", "launcher", "budgets")
-
-
-def __getattr__(name: str):
-    # validate and validate_nn live in vqe.validation, which imports this module (and the
-    # stores' byte arithmetic); importing them from here keeps ``from vqe.config import
-    # validate`` working without an import cycle.
-    if name in ("validate", "validate_nn"):
-        import vqe.validation
-
-        return getattr(vqe.validation, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @functools.cache

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from vqe.config import ADAPTIVE_STORES, LearnerConfig, RunConfig, validate
+from vqe.config import ADAPTIVE_STORES, LearnerConfig, RunConfig
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
@@ -35,6 +35,7 @@ from vqe.stores import (
     store_nbytes,
 )
 from vqe.stores.arrangements import arranged_sites, lattice_sites
+from vqe.validation import validate
 from vqe.worlds.spec import WorldSpec, make_world
 
 

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vqe.config import RunConfig, validate
+from vqe.config import RunConfig
 from vqe.result import ORIGIN_RADIUS
 from vqe.rng import Xoshiro256
 from vqe.seeding import STREAM_KERNEL, setup_rng, stream_seed, trial_seed
 from vqe.trial import build_store
+from vqe.validation import validate
 from vqe.worlds.dynamics import EVENT_REWARD, Agent, World
 from vqe.worlds.spec import make_world
 

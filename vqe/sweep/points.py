@@ -5,9 +5,10 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
-from vqe.config import RunConfig, validate
+from vqe.config import RunConfig
 from vqe.reads import NOT_KEYS, read_keys
 from vqe.records.keys import canonical_json, column_params, key_of, key_params, leaf_params
+from vqe.validation import validate
 
 # Config groups whose choice (``store=vqe``) lands in the group's ``name`` field.
 NAMED_GROUPS = ("env", "store", "learner", "budget")

@@ -16,8 +16,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from vqe.config import EnvConfig, RunConfig, validate
+from vqe.config import EnvConfig, RunConfig
 from vqe.rng import Xoshiro256
+from vqe.validation import validate
 from vqe.worlds.dynamics import EVENT_REWARD, Agent, World
 from vqe.worlds.spec import make_world
 
