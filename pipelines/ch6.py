@@ -60,7 +60,7 @@ def _c8(df, budget):
         table = per_trial(part, ["method"], "rewards", "all")
         checks.append(claims.directional(f"N={N}", d.format(N=N), _vals(table, "addition"),
                                          _vals(table, "lattice"), SLIGHT, relative=True))
-    reasons = {f"N={N}": "the STV reading of the addition method (SPEC 5.1) is an "
+    reasons = {f"N={N}": "the STV reading of the addition method (docs/model.md §6) is an "
                          "interpretation; the thesis gives no ratio or threshold for every N"
                for N in ACTIONS}
     return claims.Claim("C8", CHAPTER, C8, ("ch6_m2_addition",), checks, used, reasons=reasons)

@@ -1,4 +1,4 @@
-"""Claims C1-C10 (SPEC section 7) as computed checks, and the rules that turn them into verdicts.
+"""Claims C1-C10 (docs/model.md §9) as computed checks, and the rules that turn them into verdicts.
 
 A claim is one or more *checks*. Each check compares per-trial values (see pipelines.stats) and
 yields an effect oriented so that a positive value supports the thesis, a bootstrap 95 % interval
@@ -73,7 +73,7 @@ class Check:
 
 @dataclass
 class Claim:
-    """A claim of SPEC section 7 with its checks; the verdict is derived, never stored."""
+    """A claim of docs/model.md §9 with its checks; the verdict is derived, never stored."""
 
     cid: str
     chapter: str

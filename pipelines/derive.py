@@ -1,6 +1,6 @@
 """Columns the pipelines derive from the swept parameters (one definition each, used everywhere).
 
-- ``dims``: observation dimensions of a bait-world run, 2 x env.n_baits (SPEC 3.3).
+- ``dims``: observation dimensions of a bait-world run, 2 x env.n_baits (docs/model.md §3.5).
 - ``method``: the store family compared in chapters 4, 6, 7: "lattice" (Q-Table, Q-Block or a
   VQE lattice), "radius", "addition", "integration".
 - ``offset``: chapter 5's misalignment between the VQE lattice and the action directions,

@@ -1,4 +1,4 @@
-"""Partition pictures (SPEC section 8): Voronoi cells of a snapshot coloured by greedy action.
+"""Partition pictures (docs/model.md §10): Voronoi cells of a snapshot coloured by greedy action.
 
 The picture is an exact raster of "nearest site" over the observation box: every pixel centre
 is assigned to its nearest site (Euclidean, ties to the lowest index, as the stores do), filled

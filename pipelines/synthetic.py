@@ -1,6 +1,6 @@
 """Synthetic records with known answers, in the documented layout, for tests and previews.
 
-``effect=True`` builds every experiment of SPEC section 6 so that each claim C1-C10 holds with a
+``effect=True`` builds every experiment of docs/model.md §8 so that each claim C1-C10 holds with a
 clear margin (and the thesis's absolute levels: about 1500 and 2000 rewards per episode);
 ``effect=False`` builds the same sweeps with the claimed pattern absent (flat sweeps, equal
 methods, Q-Table running in every dimension). Nothing here simulates the agent: rewards follow

@@ -1,4 +1,4 @@
-"""Every experiment config composes, validates, and expands into the sweep SPEC section 6 pins
+"""Every experiment config composes, validates, and expands into the sweep docs/model.md §8 pins
 (thesis budget), a coarser one at budget=quick, and narrows / extends as Hydra users expect."""
 
 from __future__ import annotations

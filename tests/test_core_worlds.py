@@ -1,4 +1,4 @@
-"""World transitions against hand-worked cases (SPEC section 3)."""
+"""World transitions against hand-worked cases (docs/model.md §3)."""
 
 import math
 

@@ -1,7 +1,7 @@
 """Typed configuration schemas (Hydra structured configs).
 
-Every value the thesis states, and every value ``../shared/SPEC.md`` pins, is a field here with
-that value as its default. YAML files under ``conf/`` select and override them; the schemas are
+Every value the thesis states, and every value docs/model.md pins, is a field here with that
+value as its default. YAML files under ``conf/`` select and override them; the schemas are
 registered in Hydra's ConfigStore so that an unknown key or a wrong type fails at composition.
 Ranges (epsilon in [0, 1], ...) and everything else the schemas cannot express are checked by
 :func:`vqe.validation.validate`, which raises :class:`ConfigError` with a one-line message
@@ -36,7 +36,7 @@ class ConfigError(ValueError):
 
 @dataclass
 class EnvConfig:
-    """The world (SPEC section 3). Lengths in arena units, angles in degrees (CCW, 0 = +x)."""
+    """The world (docs/model.md §3). Lengths in arena units, angles in degrees (CCW, 0 = +x)."""
 
     name: str = "model2"  # model1 | model2 | baitworld
     arena: float = 100.0  # half-width of the square arena [-arena, arena]^2
@@ -60,7 +60,7 @@ class EnvConfig:
 
 @dataclass
 class AdaptConfig:
-    """Addition (chapter 6) and integration (chapter 7) parameters (SPEC section 5)."""
+    """Addition (chapter 6) and integration (chapter 7) parameters (docs/model.md §6)."""
 
     temp_n: int = 10  # temporary lattice n x n on which learning starts (pinned)
     stv_batch: int = 1000  # STVs collected before each grouping
@@ -88,7 +88,7 @@ class AdaptConfig:
 
 @dataclass
 class StoreConfig:
-    """The value store (SPEC section 4): how an observation becomes a Q row."""
+    """The value store (docs/model.md §5): how an observation becomes a Q row."""
 
     name: str = "lattice"  # lattice | qblock | vqe | radius | addition | integration
     n: int = 10  # lattice divisions per dimension (n^D cells); VQE lattice n x n
@@ -102,7 +102,7 @@ class StoreConfig:
 
 @dataclass
 class LearnerConfig:
-    """Q-learning and action selection (SPEC section 2, thesis 2.4-2.5)."""
+    """Q-learning and action selection (docs/model.md §4, thesis 2.4-2.5)."""
 
     alpha: float = 0.1  # learning rate, (0, 1]
     gamma: float = 0.9  # discount rate, [0, 1)

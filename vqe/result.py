@@ -31,7 +31,7 @@ EPISODE_COLUMNS = {
 
 @dataclass
 class Snapshot:
-    """The value store at the end of a trial, for partition pictures (SPEC section 8).
+    """The value store at the end of a trial, for partition pictures (docs/model.md §10).
 
     sites: (S, D) float64 in observation units (for lattice stores, the centres of the cells held);
     q: (S, A) float64 Q rows; visits: (S,) int64 turns spent in each state; origin: (S,) int8

@@ -4,9 +4,10 @@ Same setup (``vqe.trial.build_store``'s sites, the same seeds) and the same rand
 draw for draw, as the loops of ``vqe.kernels.turns``, so the two produce identical numbers; the
 tests hold them to that. It is about a hundred times slower: use it to check, not to run.
 
-Per turn (thesis 2.4, SPEC 2): choose a in state s (epsilon-greedy / softmax / roulette), move,
-observe s' where the move ended, Q(s,a) += alpha (r + gamma max_b Q(s',b) - Q(s,a)) (no
-bootstrap on a terminal entry), and after entering a reward area relocate and observe again.
+Per turn (thesis 2.4, docs/model.md §4): choose a in state s (epsilon-greedy / softmax /
+roulette), move, observe s' where the move ended, Q(s,a) += alpha (r + gamma max_b Q(s',b) -
+Q(s,a)) (no bootstrap on a terminal entry), and after entering a reward area relocate and
+observe again.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 2.8.1 (SPEC 6 row ch2_qblock, issue 5): the curse of dimensionality. The bait world
+# Thesis 2.8.1 (docs/model.md §8, ch2_qblock, issue 5): the curse of dimensionality. The bait world
 # with k = 1 .. 20 bait areas (2k = 2 .. 40 dimensions), lattice n = 10 per dimension, learned
 # with the dense Q-Table (store=lattice) and with Q-Block (cells created on first visit).
 # A Q-Table needing more than store.memory_budget (4 GiB: n^2k x 3 actions x 8 bytes, so up to

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 3.3 (SPEC 6 row ch3_nn, issue 5): the nearest-site search methods behind the VQE store
+# Thesis 3.3 (docs/model.md §8, ch3_nn, issue 5): the nearest-site search methods behind the VQE store
 # (brute force, scipy's k-d tree for the MD-tree, the project's grid index, LSH, and
 # the k-d tree's (1 + eps)-approximate search for ANN), each on site
 # sets like those the runs make (lattice, rotated, jittered, grown by radius) and uniform ones,

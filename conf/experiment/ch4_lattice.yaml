@@ -1,7 +1,7 @@
 # @package _global_
-# Thesis 4.4, Figs. 4.9-4.10 (SPEC 6): the 4-D bait world (2 bait areas) learned with a dense
+# Thesis 4.4, Figs. 4.9-4.10 (docs/model.md §8): the 4-D bait world (2 bait areas) learned with a dense
 # Q-Table of n^4 cells, n in {10, 15} (15^4 = 50,625 cells: the thesis's "50,000 states").
-# Budget: 400 episodes x 10^5 turns, the text's figure (Table 4.1 says 10^6; SPEC 6).
+# Budget: 400 episodes x 10^5 turns, the text's figure (Table 4.1 says 10^6; docs/model.md §8).
 defaults:
   - override /env: baitworld
   - override /store: lattice

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 4.4, Figs. 4.11-4.12 (SPEC 6): the 4-D bait world learned with VQE with radius r
+# Thesis 4.4, Figs. 4.11-4.12 (docs/model.md §8): the 4-D bait world learned with VQE with radius r
 # (a new site wherever the nearest is farther than r, in normalised units). The thesis compares
 # each r with the 15 x 15 lattice: that reference is ch4_lattice's store.n=15 point (same
 # budget, same seeds), so it is not repeated here.

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 5.3, Fig. 5.3 (SPEC 6): Model I with a VQE lattice of n x n sites jittered by
+# Thesis 5.3, Fig. 5.3 (docs/model.md §8): Model I with a VQE lattice of n x n sites jittered by
 # U(-noise, noise) per coordinate (normalised units), n in {10, 20}, noise 0 .. 0.05.
 defaults:
   - override /env: model1

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 5.3, Fig. 5.6 (SPEC 6): Model I with the 20 x 20 VQE lattice rotated about the
+# Thesis 5.3, Fig. 5.6 (docs/model.md §8): Model I with the 20 x 20 VQE lattice rotated about the
 # centre of the observation space, 0 .. 90 degrees in steps of 5.
 defaults:
   - override /env: model1

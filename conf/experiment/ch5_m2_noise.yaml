@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 5.4, Fig. 5.10 (SPEC 6): Model II with 4 actions and a VQE lattice of n x n sites
+# Thesis 5.4, Fig. 5.10 (docs/model.md §8): Model II with 4 actions and a VQE lattice of n x n sites
 # jittered by U(-noise, noise) per coordinate (arena units), n in {10, 20}, noise 0 .. 5.
 defaults:
   - override /env: model2

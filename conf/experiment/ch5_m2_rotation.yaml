@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 5.4, Figs. 5.13-5.14 (SPEC 6): Model II, the VQE lattice rotated by store.angle and
+# Thesis 5.4, Figs. 5.13-5.14 (docs/model.md §8): Model II, the VQE lattice rotated by store.angle and
 # the N action directions rotated by env.action_angle, both 0 .. 90 degrees in steps of 5,
 # n in {10, 20}, N in {3, 4, 6}: 2 x 19 x 19 x 3 = 2166 points.
 # Quick grid: n = 10, lattice angle every 15 degrees, action angle 0 and 45 (42 points); the

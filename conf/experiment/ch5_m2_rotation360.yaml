@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 5.4, Fig. 5.15 (SPEC 6): Model II with 4 actions at action angle 45 degrees, the VQE
+# Thesis 5.4, Fig. 5.15 (docs/model.md §8): Model II with 4 actions at action angle 45 degrees, the VQE
 # lattice rotated all the way round, 0 .. 360 degrees in steps of 5, n in {10, 20}.
 defaults:
   - override /env: model2

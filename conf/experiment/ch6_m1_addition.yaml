@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 6.4.3, Figs. 6.23-6.24 (SPEC 6): Model I, addition (LBG) vs the 13 x 13 Q-Table, with
+# Thesis 6.4.3, Figs. 6.23-6.24 (docs/model.md §8): Model I, addition (LBG) vs the 13 x 13 Q-Table, with
 # the reward area stationary at the centre (Exp-1) and moving on a circle (Exp-2).
 defaults:
   - override /env: model1

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 6.3.4, Figs. 6.11-6.14 (SPEC 6): Model II, addition (block counting) vs the 14 x 14
+# Thesis 6.3.4, Figs. 6.11-6.14 (docs/model.md §8): Model II, addition (block counting) vs the 14 x 14
 # Q-Table, for 3, 4, 6 and 7 actions. Table 6.2's ratio of the minimum distance per N:
 # 3 -> 0.5, 4 -> 0.5, 6 -> 1.0, 7 -> 0.5..1.2 (0.8 taken, inside the stated range).
 defaults:

@@ -1,5 +1,5 @@
 # @package _global_
-# Thesis 7.4, Fig. 7.4 (SPEC 6): Model I with a stationary reward area and step lengths drawn
+# Thesis 7.4, Fig. 7.4 (docs/model.md §8): Model I with a stationary reward area and step lengths drawn
 # from [2, 5) per turn (Table 7.4); the 13 x 13 Q-Table, the addition method (169 VQEs) and
 # the integration method (addition to 300, then merges down to 169).
 defaults:

@@ -1,4 +1,4 @@
-# Addition method of VQEs (thesis chapter 6, SPEC 5.1): learning starts on a temporary
+# Addition method of VQEs (thesis chapter 6, docs/model.md §6): learning starts on a temporary
 # temp_n x temp_n lattice; state transition vectors (STVs) are grouped every stv_batch STVs
 # (Model II: block counting; Model I: LBG) and VQEs are added at the groups' centroids,
 # up to `target` VQEs. Readings of the open points: docs/interpretations.md (adaptive methods).

@@ -1,4 +1,4 @@
-# Integration method of VQEs (thesis chapter 7, SPEC 5.2): the addition method runs until
+# Integration method of VQEs (thesis chapter 7, docs/model.md §6.8): the addition method runs until
 # merge_min_added (300) VQEs were added (`target` is not used); then every merge_every turns Delaunay
 # neighbours with the same, stable greedy action are merged at their midpoint, down to
 # merge_target VQEs. Readings of the open points: docs/interpretations.md (adaptive methods).

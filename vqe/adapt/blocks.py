@@ -1,4 +1,4 @@
-"""Block counting of STVs (thesis 6.3.1-6.3.3, SPEC 5.1), the grouping of Model II's addition.
+"""Block counting of STVs (thesis 6.3.1-6.3.3, docs/model.md §6): Model II's addition groups.
 
 The state space is cut into ``blocks`` x ``blocks`` equal blocks (30 x 30 in the thesis). Each
 STV votes once, for the (block, action) holding its *representative point* (``stv_point``:

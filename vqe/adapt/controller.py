@@ -9,7 +9,7 @@ the STV extraction (plus an argmax over the Q rows for integration): compiled by
 (``vqe.adapt.fast.StvPipe``; the runner's compiled loop then calls ``resume`` only when a
 grouping or a merge round is due), the numpy twins with ``fast=False``.
 
-Addition (SPEC 5.1, thesis 6.2-6.4), stage by stage:
+Addition (docs/model.md §6, thesis 6.2-6.4), stage by stage:
 
 - stage 0: learning on the temporary ``temp_n`` x ``temp_n`` lattice; the STVs of scope
   ``first_scope`` (default: the runs that entered the reward area) count. When ``stv_batch``
@@ -22,7 +22,8 @@ Addition (SPEC 5.1, thesis 6.2-6.4), stage by stage:
   accumulate until a group exceeds ``stv_batch / N``); Model I by LBG on each batch. New VQEs
   obey the minimum-distance rule; addition stops for good at ``target`` VQEs.
 
-New rows get fresh Q values from ``fresh_q(k) -> (k, A)`` (SPEC 2: drawn when a state is made).
+New rows get fresh Q values from ``fresh_q(k) -> (k, A)`` (docs/model.md §4: drawn when a state
+is made).
 """
 
 from __future__ import annotations
@@ -314,7 +315,7 @@ class AdditionController:
 
 class IntegrationController:
     """The integration method: addition up to ``target`` (>= merge_min_added), then a merge
-    round every ``merge_every`` turns down to ``merge_target`` (SPEC 5.2).
+    round every ``merge_every`` turns down to ``merge_target`` (docs/model.md §6.8).
 
     ``rounds`` logs (turn, merges, over-integration share) per round that merged."""
 

@@ -1,4 +1,4 @@
-"""Integration of VQEs (thesis chapter 7, SPEC 5.2): merge Delaunay neighbours that agree.
+"""Integration of VQEs (thesis chapter 7, docs/model.md §6.8): merge Delaunay neighbours that agree.
 
 Two VQEs i, j are merged into one at their midpoint, with the mean of their Q rows, when all of
 these hold (thesis 7.2):

@@ -1,4 +1,4 @@
-"""The LBG vector quantiser used to group STVs in Model I's addition (thesis 6.4.2, SPEC 5.1).
+"""The LBG vector quantiser grouping STVs in Model I's addition (thesis 6.4.2, docs/model.md §6).
 
 Thesis steps: 1) put quantisation vectors (QVs) at random; 2) give each input vector to its
 nearest QV; 3) move each QV toward its group's centroid; 4) repeat until the QVs stop moving

@@ -14,7 +14,7 @@ only when a grouping or a merge round is due, via the controllers' ``resume``) a
 (``finished``), the rest of an episode is one untraced kernel call.
 
 Random streams: fresh Q rows of new VQEs come from the kernel stream (like every row the
-stores create, SPEC 2); LBG's placements and splits from a numpy Generator on stream
+stores create, docs/model.md §4); LBG's placements and splits from a numpy Generator on stream
 ``STREAM_ADAPT`` of the trial seed. The run is therefore a pure function of (config, trial).
 """
 
@@ -52,7 +52,7 @@ class AdaptiveRun:
 
         st = runner.store
         count = n_states(st)
-        # the addition method's parameters as this trial uses them (SPEC 5.1-5.2)
+        # the addition method's parameters as this trial uses them (docs/model.md §6)
         ratio = float(a.ratio_by_actions.get(str(n_actions), a.ratio))
         target = a.merge_min_added if cfg.store.name == "integration" else a.target
         a = dataclasses.replace(a, ratio=ratio, target=target)

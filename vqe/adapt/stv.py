@@ -1,4 +1,4 @@
-"""State transition vectors (STVs) from a per-turn trace (thesis 6.2-6.3, SPEC section 5.1).
+"""State transition vectors (STVs) from a per-turn trace (thesis 6.2-6.3, docs/model.md §6.2).
 
 An STV is a maximal run of consecutive turns taken with the same action: it goes from the
 observation at the run's first turn (``start``) to the observation its last turn ended in

@@ -1,6 +1,6 @@
 """Lattice cells without atan2 in Model I and the bait world: the turn loop's polar shortcut.
 
-The observation of bait k (SPEC 3.2) is x_2k = |d| / norm and x_2k+1 = (the angle of d
+The observation of bait k (docs/model.md §3.2) is x_2k = |d| / norm and x_2k+1 = (the angle of d
 relative to the heading + 180 degrees) / 360, d = bait - agent. On a lattice store (the Q-Table,
 Q-Block, or a VQE set whose sites are the cell centres of an n^D lattice,
 ``vqe.stores.arrangements.lattice_of``) the row follows from one cell per dimension, and each

@@ -1,4 +1,4 @@
-"""The value stores' arrays as the compiled loop sees them (SPEC section 4).
+"""The value stores' arrays as the compiled loop sees them (docs/model.md §5).
 
 One ``StoreArrays`` record (a NamedTuple of arrays, so one compiled loop serves every store)
 describes any store; ``kind`` picks the behaviour:

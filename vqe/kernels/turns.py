@@ -1,6 +1,6 @@
 """The compiled turn loop: every world, every value store.
 
-A turn (SPEC sections 1-3): the agent is in state ``row`` (observed at the end of the previous
+A turn (docs/model.md §2): the agent is in state ``row`` (observed at the end of the previous
 turn); it chooses an action (epsilon-greedy, softmax or roulette), moves, is rewarded, observes
 s' where the move ended, updates Q(row, a) from s', and, if it entered a reward area, is
 relocated and observes again. Draws from the trial's xoshiro256** stream, per turn, in order:
@@ -111,7 +111,7 @@ def set_centres(wp, geo, t, centres):
 def _observe(world, px, py, ph, centres, norm, x):
     """x = the observation at (px, py, heading ph). Model II: (x, y). Model I / bait world: per
     bait, distance / (2 arena sqrt 2) and (angle to the bait - heading + 180) / 360, the angle
-    wrapped to [-180, 180) (SPEC 3.2)."""
+    wrapped to [-180, 180) (docs/model.md §3.2)."""
     if world == WORLD_BUGPOS:
         x[0] = px
         x[1] = py
@@ -192,7 +192,7 @@ def _select_weighted(policy, q, row, u, temperature, weights):
     return n_actions - 1
 
 
-# ---------------------------------------------------------------- value stores (SPEC section 4)
+# ---------------------------------------------------------------- value stores (docs/model.md §5)
 @njit(cache=True, inline="always")
 def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
     """A row just created: Q values q_init * U[0, 1) (one draw per action), no visits."""
@@ -344,7 +344,7 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     else:
                         a = _select_weighted(policy, q, row, u, temperature, weights)
 
-                    # ---- move (SPEC 3.1, 3.2)
+                    # ---- move (docs/model.md §3.1-3.2)
                     if world == WORLD_BUGPOS:
                         nx = px + step_length * geo[a, 0]
                         ny = py + step_length * geo[a, 1]
@@ -422,7 +422,8 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         break
                     coord[2 * k] = min(max(int(math.floor(u0)), 0), n_div - 1)
                     coord[2 * k + 1] = p_above[b] if gap >= 0.0 else p_below[b]
-            # ---- observe (SPEC 3.2, as _observe); value store: observation x -> row (SPEC 4)
+            # ---- observe (docs/model.md §3.2, as _observe); value store: observation x -> row
+            # (docs/model.md §5)
             if clear:
                 pass  # the polar shortcut found the cells
             elif world == WORLD_BUGPOS:

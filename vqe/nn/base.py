@@ -1,4 +1,4 @@
-"""The interface every nearest-site method implements (thesis 3.3, SPEC section 4).
+"""The interface every nearest-site method implements (thesis 3.3, docs/model.md §5).
 
 A method is built once on a fixed site set and then answers batches of queries::
 

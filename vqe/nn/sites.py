@@ -1,16 +1,16 @@
 """Site sets and query points for the chapter 3 benchmark, like those the learning runs produce.
 
 Every set has exactly ``n_sites`` sites in ``dims`` dimensions, in observation units (the unit
-cube [0, 1]^D of the bait world, SPEC 3.3), and is a pure function of its arguments and the
-Generator passed in. Arrangements (``ARRANGEMENTS``):
+cube [0, 1]^D of the bait world, docs/model.md §3.5), and is a pure function of its arguments
+and the Generator passed in. Arrangements (``ARRANGEMENTS``):
 
 - ``lattice``: cell centres of a g^D grid, g = the smallest integer >= 2 with g^D >= n_sites.
   When g^D == n_sites it is the whole lattice (the VQE lattice / Q-Table of chapters 4-5);
   otherwise n_sites distinct cells drawn uniformly (like the cells a Q-Block creates in high
   dimensions, thesis 2.8.1), kept in cell-index order, dimension 0 fastest.
 - ``rotated``: that lattice turned by ``angle`` degrees about the cube's centre in each
-  coordinate plane (0, 1), (2, 3), ... (SPEC 4 rotates the 2-D lattice; bait-world coordinates
-  come in (d_k, u_k) pairs). Sites may leave the cube, as rotated VQE lattices do.
+  coordinate plane (0, 1), (2, 3), ... (docs/model.md §5 rotates the 2-D lattice; bait-world
+  coordinates come in (d_k, u_k) pairs). Sites may leave the cube, as rotated VQE lattices do.
 - ``jittered``: the lattice plus U(-jitter / g, jitter / g) per coordinate (a fraction of the
   cell width, so the same value means the same thing at every g).
 - ``radius``: grown by the radius rule (thesis 4.3): a reflecting random walk in the cube, with

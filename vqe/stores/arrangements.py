@@ -1,4 +1,4 @@
-"""Site arrangements of the VQE store (thesis chapter 5, SPEC section 4).
+"""Site arrangements of the VQE store (thesis chapter 5, docs/model.md §5).
 
 All functions return (S, D) float64 arrays in observation units; site k of an n^D lattice has
 coordinates (i_0, i_1, ...) with k = sum_d i_d * n^d (dimension 0 fastest), matching the
@@ -74,7 +74,7 @@ def random_sites(count: int, lo: np.ndarray, hi: np.ndarray,
 
 def arranged_sites(n: int, lo, hi, arrangement: str, angle: float, noise: float,
                    rng: np.random.Generator) -> np.ndarray:
-    """The VQE store's initial sites: lattice, then rotation, then jitter (SPEC 4)."""
+    """The VQE store's initial sites: lattice, then rotation, then jitter (docs/model.md §5)."""
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
     if arrangement == "random":

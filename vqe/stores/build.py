@@ -1,4 +1,4 @@
-"""Building, growing and summarising value stores (SPEC section 4).
+"""Building, growing and summarising value stores (docs/model.md §5).
 
 Each builder returns a ``vqe.kernels.stores.StoreArrays``. Stores that create rows while they run
 (Q-Block, VQE with radius) start small and double (``grow``) when the kernel asks for room.

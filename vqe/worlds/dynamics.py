@@ -1,6 +1,6 @@
 """The worlds' dynamics in plain Python: Model II (BugPos), Model I (BaitViewWorld), bait world.
 
-These are the readable reference (SPEC section 3, thesis 4.2); the compiled loop
+These are the readable reference (docs/model.md §3, thesis 4.2); the compiled loop
 (``vqe.kernels.turns``) computes the same floating-point operations in the same order, and the
 twin (``vqe.twin``) and the Gymnasium environments (``vqe.worlds.gym_envs``) are built on them.
 

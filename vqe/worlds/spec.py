@@ -3,7 +3,7 @@
 ``make_world(env_cfg, rng)`` turns an EnvConfig (and, for the bait world, the trial's setup
 generator, which places the baits) into the arrays the loops read: see the parameter layouts in
 ``vqe.kernels.loops``. Observation boxes: Model II [-arena, arena]^2 (arena units); Model I and
-the bait world [0, 1]^(2k) (normalised distance and angle per bait, SPEC 3.2).
+the bait world [0, 1]^(2k) (normalised distance and angle per bait, docs/model.md §3.2).
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ def obs_dim(env: EnvConfig) -> int:
 
 
 def action_directions(n_actions: int, action_angle: float) -> np.ndarray:
-    """Model II: unit vectors at action_angle + 360 k / N degrees, k = 0..N-1 (SPEC 3.1)."""
+    """Model II: unit vectors at action_angle + 360 k / N degrees, k = 0..N-1 (docs/model.md
+    §3.1)."""
     out = np.empty((n_actions, 2))
     for k in range(n_actions):
         a = math.radians(action_angle + 360.0 * k / n_actions)
