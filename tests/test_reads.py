@@ -18,6 +18,7 @@ import sys
 import numpy as np
 import pytest
 
+import vqe.validation
 from vqe import config as C
 from vqe.config import POLICIES, STORES, WORLDS, RunConfig
 from vqe.reads import RECORD_KEYS, every_key, read_keys, readers, trial_reads
@@ -27,9 +28,10 @@ from vqe.trial import run_trial
 PREFIX = {C.RunConfig: "", C.EnvConfig: "env.", C.StoreConfig: "store.",
           C.AdaptConfig: "store.adapt.", C.LearnerConfig: "learner.", C.BudgetConfig: "budget.",
           C.LauncherConfig: "launcher.", C.NNConfig: "nn."}
-# Range checks and dataclass machinery read every field without using it: not traced.
-CHECKS = {"validate", "validate_nn", "_check", "check_adapt", "check_launcher", "replace",
-          "_replace", "asdict", "_asdict_inner", "__repr__", "__eq__"}
+# Range checks (every function of vqe.validation) and dataclass machinery read every field
+# without using it: not traced.
+CHECKS = {"replace", "_replace", "asdict", "_asdict_inner", "__repr__", "__eq__"}
+CHECK_FILES = {vqe.validation.__file__}
 PACKERS = {"world_parameters", "learner_parameters"}  # fill the loop's wp / lp vectors
 # A valid other value of each key a packer may read without the trial using it.
 PERTURBED = {"env.turn_angle": 45.0, "env.bait_half": 7.0, "env.random_step": True,
@@ -64,12 +66,13 @@ class Tracer:
             cls = type(obj)
             if name in names.get(cls, ()) and not dataclasses.is_dataclass(value):
                 given = tracer._given.get(id(obj))
-                where = sys._getframe(1).f_code.co_name
+                code = sys._getframe(1).f_code
+                where = code.co_name
                 if given is not None and given[0] is obj and name in given[1]:
                     pass
                 elif where in PACKERS:
                     tracer.packed.add(PREFIX[cls] + name)
-                elif where not in CHECKS:
+                elif where not in CHECKS and code.co_filename not in CHECK_FILES:
                     tracer.reads.add(PREFIX[cls] + name)
             return value
 
