@@ -12,6 +12,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
@@ -66,33 +67,37 @@ def test_a_loop_refuses_arguments_of_another_specialisation(cfg, key, message):
     assert np.array_equal(runner.store.q, before)  # refused before the first turn
 
 
-def _env(cache_dir: Path) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_dir), PYTHONPATH=str(REPO))
+def _env(cache_base: Path) -> dict:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache_base), PYTHONPATH=str(REPO))
     env.pop("NUMBA_DISABLE_JIT", None)
     return env
 
 
-def _probe(cache_dir: Path, order_seed: int, which: str, out: Path) -> dict:
+def _probe(cache_base: Path, order_seed: int, which: str, out: Path) -> dict:
     subprocess.run([sys.executable, str(HERE / "cache_probe.py"), str(order_seed), str(out),
-                    which], cwd=REPO, env=_env(cache_dir), check=True, timeout=1800)
+                    which], cwd=REPO, env=_env(cache_base), check=True, timeout=1800)
     return json.loads(out.read_text())
 
 
 @pytest.mark.slow
 def test_a_warm_cache_serves_every_specialisation_in_any_order(tmp_path):
-    """One process fills an empty cache running the fixed stores in one order; a second
-    process runs every case (the adaptive ones compile the cached chunk loop, which links
-    the turn loops the first process cached) in another order. Each case is checked against
-    the plain-Python twin (fixed stores) or the reference controller (adaptive stores) inside
-    each process, and both processes' records agree byte for byte."""
-    first = _probe(tmp_path / "cache", 0, "fixed", tmp_path / "first.json")
-    second = _probe(tmp_path / "cache", 11, "all", tmp_path / "second.json")
+    """Two processes share this session's numba cache (``$NUMBA_CACHE_DIR``: under `make
+    test` after `make demo`, as CI runs them, the one the demo's workers and the earlier tests
+    filled, each in its own order; on a cold cache the first process fills it). The first runs
+    the fixed stores in one order, the second every case in another (the adaptive ones run
+    the chunk loop, which links the VQE-set loops). Each case is checked inside each process
+    against the plain-Python twin (fixed stores) or the reference controller, whose kernel
+    calls go straight to the turn loops (adaptive stores), and both processes' records agree
+    byte for byte."""
+    base = Path(numba.config.CACHE_DIR).parent  # the digest directory is the children's too
+    first = _probe(base, 0, "fixed", tmp_path / "first.json")
+    second = _probe(base, 11, "all", tmp_path / "second.json")
     assert first["errors"] == {} and second["errors"] == {}
     assert first["order"] != second["order"][: len(first["order"])]
     for case, digest in first["digests"].items():
         assert second["digests"][case] == digest, case
     assert second["ran"] == second["loops"]  # every specialisation was called directly
-    index_files = [p.name for p in (tmp_path / "cache").rglob("*.nbi")]
+    index_files = [p.name for p in Path(numba.config.CACHE_DIR).rglob("*.nbi")]
     for key in LOOPS:  # one index file (one cache entry family) per specialisation
         assert sum(f".{loop_name(*key)}-" in name for name in index_files) == 1, key
 
