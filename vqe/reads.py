@@ -23,7 +23,7 @@ import importlib
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from vqe.config import EXECUTION_KEYS, RunConfig
+from vqe.config import ADAPTIVE_STORES, EXECUTION_KEYS, RunConfig
 
 DEFAULT_TRIAL_FN = "vqe.trial:run_trial"
 NOT_KEYS = frozenset(EXECUTION_KEYS) | {"trials"}  # where/how a run executes; rows of a point
@@ -70,7 +70,6 @@ STORE_BY_KIND = {
 }
 # The adaptive stores group STVs by block counting in Model II, by LBG in the other worlds
 # (vqe/adapt/runner.py). store.adapt.magnification is read by nothing (docs/interpretations.md).
-ADAPTIVE_STORES = ("addition", "integration")
 ADAPT_BY_WORLD = {
     "model2": ("store.adapt.blocks",),
     "model1": tuple(f"store.adapt.lbg_{k}" for k in ("threshold", "max_iter", "step", "spread")),
