@@ -7,6 +7,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 BUDGET ?= thesis
 RESULTS ?= results
+# FIGURES=0: a chapter target runs its experiments only (the demo draws every figure once)
+FIGURES ?= 1
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 
 help: ## list every target with a line each
@@ -20,11 +22,15 @@ $(STAMP): pyproject.toml requirements.lock
 
 install: $(STAMP) ## create .venv and install the pinned dependencies (requirements.lock)
 
-test: $(STAMP) ## run the whole test suite (what CI runs)
-	$(BIN)/python -m pytest -q
+# pytest-xdist workers: the suite is single-threaded Python, subprocesses and waits, so two
+# workers on two cores take about half the wall time (TEST_WORKERS=0: one process)
+TEST_WORKERS ?= 2
+
+test: $(STAMP) ## run the whole test suite (CI runs make demo, then this)
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS)
 
 test-fast: $(STAMP) ## run the tests not marked slow
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) -m "not slow"
 
 lint: $(STAMP) ## ruff lint
 	$(BIN)/ruff check vqe pipelines tests
@@ -42,7 +48,8 @@ define run_chapter
 	  echo "== $$id (budget=$(BUDGET), results in $(RESULTS))"; \
 	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BUDGET) results_dir=$(RESULTS) || exit $$?; \
 	done
-	$(BIN)/python -m pipelines ch$(1) --results $(RESULTS) --budget $(BUDGET)
+	@if [ "$(FIGURES)" = 1 ]; then \
+	  $(BIN)/python -m pipelines ch$(1) --results $(RESULTS) --budget $(BUDGET); fi
 endef
 
 chapter2: $(STAMP) ## chapter 2 (Q-Block vs Q-Table) at BUDGET=thesis; BUDGET=quick: reduced
@@ -66,7 +73,7 @@ chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
 thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
 
 demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, the report
-	@$(MAKE) --no-print-directory thesis BUDGET=quick
+	@$(MAKE) --no-print-directory thesis BUDGET=quick FIGURES=0
 	$(BIN)/python -m pipelines all --results $(RESULTS) --budget quick
 	@echo "records: $(RESULTS)/runs (Parquet, one file per sweep point), $(RESULTS)/snapshots"
 	@echo "figures: $(RESULTS)/figures/<chapter>/; report: $(RESULTS)/report.md (.html)"
