@@ -22,6 +22,7 @@ def __getattr__(name):
 
 
 try:  # Gymnasium registration is optional: the simulation needs no Gymnasium
+    import vqe.worlds.classic.envs  # noqa: F401 - vqe/MountainCar-v0, ... (compiled twins)
     import vqe.worlds.gym_envs  # noqa: F401
 except ImportError:  # pragma: no cover
     pass
