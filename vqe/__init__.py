@@ -2,7 +2,9 @@
 
 Reproduces the VQE thesis (see README.md). Entry points: ``vqe.run_trial(cfg, trial)`` for one
 trial, ``python -m vqe`` (Hydra) for runs and sweeps, and the Gymnasium environments
-``vqe/BugPos-v0``, ``vqe/BaitView-v0``, ``vqe/BaitWorld-v0`` (registered on ``import vqe``).
+``vqe/BugPos-v0``, ``vqe/BaitView-v0``, ``vqe/BaitWorld-v0`` and the classic-control twins
+``vqe/MountainCar-v0``, ``vqe/CartPole-v1``, ``vqe/Acrobot-v1``, ``vqe/Pendulum-v1`` (all
+registered on ``import vqe``).
 """
 
 from __future__ import annotations
