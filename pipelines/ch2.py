@@ -34,7 +34,7 @@ def frame(df: pd.DataFrame, budget: str | None = None) -> tuple[pd.DataFrame, st
     if sub.empty:
         return sub, used
     sub = with_dims(sub)
-    sub["store"] = param(sub, "store.name", "lattice").astype(str)
+    sub["store"] = param(sub, "store_name", "lattice").astype(str)
     return sub, used
 
 

@@ -25,12 +25,12 @@ REFERENCE = {"arrangement": "uniform", "query_kind": "uniform"}
 
 
 def frame(df: pd.DataFrame, budget: str | None = None) -> tuple[pd.DataFrame, str]:
-    """The ch3_nn rows that ran (status ok), with the sweep driver's ``nn.*`` parameter and
-    ``extra.*`` measurement columns under their bare names (method, query_s, ...)."""
+    """The ch3_nn rows that ran (status ok), with the sweep driver's ``nn_*`` parameter and
+    ``extra_*`` measurement columns under their bare names (method, query_s, ...)."""
     sub, used = experiment_frame(df, EXPERIMENT, budget)
     if sub.empty:
         return sub, used
-    bare = {c: c.split(".", 1)[1] for c in sub.columns if c.startswith(("nn.", "extra."))}
+    bare = {c: c.split("_", 1)[1] for c in sub.columns if c.startswith(("nn_", "extra_"))}
     sub = sub.drop(columns=[b for b in bare.values() if b in sub.columns]).rename(columns=bare)
     return sub[sub["status"] == "ok"].copy(), used
 

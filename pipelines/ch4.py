@@ -31,7 +31,7 @@ C3 = ("VQE with radius 0.045 collects more rewards than the 15x15 lattice (about
 
 
 def lattice_frame(df, budget=None):
-    """ch4_lattice rows with a ``store.n`` column."""
+    """ch4_lattice rows with a ``store_n`` column."""
     return experiment_frame(df, "ch4_lattice", budget)
 
 
@@ -44,7 +44,7 @@ def radius_frame(df, budget=None):
     if not (sub["method"] == "lattice").any():
         lat, _ = experiment_frame(df, "ch4_lattice", used)
         lat = with_method(lat)
-        lat = lat[param(lat, "store.n") == LATTICE_N]
+        lat = lat[param(lat, "store_n") == LATTICE_N]
         sub = pd.concat([sub, lat], ignore_index=True)
     return sub, used
 
@@ -64,14 +64,14 @@ def _c2(df, budget):
                "n=10 minus n=15")
     d_final = ("ch4_lattice: per-trial mean reward over the last 25 % of episodes, mean over "
                "both lattice sizes (equal weight)")
-    if sub.empty or "store.n" not in sub:
+    if sub.empty or "store_n" not in sub:
         checks = [claims.not_run("10x10 faster", d_early), claims.not_run("about 1500", d_final)]
         return claims.Claim("C2", CHAPTER, C2, ("ch4_lattice",), checks, used)
-    early = per_trial(sub, ["store.n"], "rewards", "first25")
-    final = per_trial(sub, ["store.n"], "rewards", "last25")
-    checks = [claims.directional("10x10 faster", d_early, _vals(early, "store.n", 10),
-                                 _vals(early, "store.n", 15), MARGIN)]
-    groups = [g for g in (_vals(final, "store.n", 10), _vals(final, "store.n", 15)) if len(g)]
+    early = per_trial(sub, ["store_n"], "rewards", "first25")
+    final = per_trial(sub, ["store_n"], "rewards", "last25")
+    checks = [claims.directional("10x10 faster", d_early, _vals(early, "store_n", 10),
+                                 _vals(early, "store_n", 15), MARGIN)]
+    groups = [g for g in (_vals(final, "store_n", 10), _vals(final, "store_n", 15)) if len(g)]
     checks.append(claims.band("about 1500", d_final, groups,
                               lambda m: np.mean(np.stack([np.asarray(x) for x in m]), axis=0),
                               *FINAL_1500, 1500.0, "rewards/episode", used))
@@ -93,7 +93,7 @@ def _c3(df, budget):
         checks = [claims.not_run(n, d) for n, d in zip(names, (d_more, d_states, d_level),
                                                         strict=True)]
         return claims.Claim("C3", CHAPTER, C3, ("ch4_radius",), checks, used)
-    rad = sub[(sub["method"] == "radius") & np.isclose(param(sub, "store.radius", -1.0), RADIUS)]
+    rad = sub[(sub["method"] == "radius") & np.isclose(param(sub, "store_radius", -1.0), RADIUS)]
     lat = sub[sub["method"] == "lattice"]
     r_final = per_trial(rad, [], "rewards", "last25")["value"].to_numpy(float)
     l_final = per_trial(lat, [], "rewards", "last25")["value"].to_numpy(float)
@@ -122,7 +122,7 @@ def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list
         if lat.empty:
             figures.empty_axes(axes[0, 0], "ch4_lattice: not run")
         else:
-            figures.learning_curves(axes[0, 0], lat, "store.n", metric,
+            figures.learning_curves(axes[0, 0], lat, "store_n", metric,
                                     label=lambda n: f"{int(n)}x{int(n)} lattice")
         figs.append(figures.save(fig, out, CHAPTER, name, title,
                                  figures.caption("ch4_lattice", used or "-", lat, band)))
@@ -130,9 +130,9 @@ def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list
     sel = rad.iloc[0:0]
     if not rad.empty:
         rad = rad.assign(curve=np.where(rad["method"] == "lattice", f"{LATTICE_N}x{LATTICE_N} "
-                                        "lattice", "radius " + param(rad, "store.radius").map(
+                                        "lattice", "radius " + param(rad, "store_radius").map(
                                             lambda r: f"{r:g}")))
-        sel = rad[(rad["method"] == "lattice") | np.isclose(param(rad, "store.radius", -1),
+        sel = rad[(rad["method"] == "lattice") | np.isclose(param(rad, "store_radius", -1),
                                                             RADIUS)]
     for name, metric, title in (
             ("fig4_11_rewards", "rewards", "Fig. 4.11: rewards, VQE radius 0.045 vs 15x15 lattice"),
@@ -154,8 +154,8 @@ def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list
         for ax, metric, window, ylabel in ((axes[0, 0], "rewards", "last25",
                                             "rewards per episode (last 25 %)"),
                                            (axes[0, 1], "n_states", "last", "states at the end")):
-            table = per_trial(radius_only, ["store.radius"], metric, window)
-            figures.sweep_curve(ax, table, "store.radius", xlabel="VQE radius r",
+            table = per_trial(radius_only, ["store_radius"], metric, window)
+            figures.sweep_curve(ax, table, "store_radius", xlabel="VQE radius r",
                                 ylabel=ylabel)
             ref = per_trial(lattice, [], metric, window)["value"]
             if len(ref):

@@ -38,7 +38,7 @@ def _levels(table: pd.DataFrame, col: str):
 
 
 def _sizes(sub: pd.DataFrame) -> list:
-    return sorted(param(sub, "store.n", 0).dropna().unique())
+    return sorted(param(sub, "store_n", 0).dropna().unique())
 
 
 def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
@@ -53,12 +53,12 @@ def _c4(df, budget):
     if sub.empty:
         checks = [claims.not_run(f"falls with noise, n={n}", d.format(n=n)) for n in (10, 20)]
         return claims.Claim("C4", CHAPTER, C4, ("ch5_m1_noise",), checks, used)
-    sub = sub.assign(**{"store.n": param(sub, "store.n", 0), "store.noise": param(
-        sub, "store.noise", 0.0)})
+    sub = sub.assign(**{"store_n": param(sub, "store_n", 0), "store_noise": param(
+        sub, "store_noise", 0.0)})
     checks = []
     for n in _sizes(sub):
-        table = per_trial(sub[sub["store.n"] == n], ["store.noise"], "rewards", "all")
-        levels, groups = _levels(table, "store.noise")
+        table = per_trial(sub[sub["store_n"] == n], ["store_noise"], "rewards", "all")
+        levels, groups = _levels(table, "store_noise")
         checks.append(claims.trend(f"falls with noise, n={int(n)}", d.format(n=int(n)), levels,
                                    groups, -1, MARGIN))
     return claims.Claim("C4", CHAPTER, C4, ("ch5_m1_noise",), checks, used)
@@ -72,7 +72,7 @@ def _c5(df, budget):
     if sub.empty:
         checks = [claims.not_run("45 below 0", d_drop), claims.not_run("lowest at 45", d_min)]
         return claims.Claim("C5", CHAPTER, C5, ("ch5_m1_rotation",), checks, used)
-    table = per_trial(sub.assign(angle=param(sub, "store.angle", 0.0)), ["angle"], "rewards",
+    table = per_trial(sub.assign(angle=param(sub, "store_angle", 0.0)), ["angle"], "rewards",
                       "all")
     levels, groups = _levels(table, "angle")
     by = dict(zip(levels, groups, strict=True))
@@ -90,12 +90,12 @@ def _c6(df, budget):
     if sub.empty:
         checks = [claims.not_run(f"lattice faster, n={n}", d.format(n=n)) for n in (10, 20)]
         return claims.Claim("C6", CHAPTER, C6, ("ch5_m2_noise",), checks, used)
-    sub = sub.assign(**{"store.n": param(sub, "store.n", 0), "store.noise": param(
-        sub, "store.noise", 0.0)})
+    sub = sub.assign(**{"store_n": param(sub, "store_n", 0), "store_noise": param(
+        sub, "store_noise", 0.0)})
     checks = []
     for n in _sizes(sub):
-        table = per_trial(sub[sub["store.n"] == n], ["store.noise"], "rewards", "first25")
-        levels, groups = _levels(table, "store.noise")
+        table = per_trial(sub[sub["store_n"] == n], ["store_noise"], "rewards", "first25")
+        levels, groups = _levels(table, "store_noise")
         lattice = groups[0] if levels and levels[0] == 0 else np.array([])
         jitter = groups[-1] if levels and levels[-1] > 0 else np.array([])
         checks.append(claims.directional(f"lattice faster, n={int(n)}", d.format(n=int(n)),
@@ -131,12 +131,12 @@ _C7_LOW = ("{exp}, N = 4, store.n = {n}: as above; the lowest mean among offsets
 def _c7_checks(sub, exp, best_by_n, tag=""):
     """C7's checks on one experiment's records: per N and lattice size, the claimed offset
     against offset 0, the claimed offset highest, and (N = 4) offset 0 lowest."""
-    sub = with_offset(sub).assign(**{"store.n": param(sub, "store.n", 0),
-                                     "env.n_actions": param(sub, "env.n_actions", 4)})
+    sub = with_offset(sub).assign(**{"store_n": param(sub, "store_n", 0),
+                                     "env_n_actions": param(sub, "env_n_actions", 4)})
     checks = []
     for N, best in best_by_n.items():
         for n in _sizes(sub):
-            part = sub[(sub["env.n_actions"] == N) & (sub["store.n"] == n)]
+            part = sub[(sub["env_n_actions"] == N) & (sub["store_n"] == n)]
             fmt = dict(exp=exp, N=N, n=int(n), b=int(best))
             if part.empty:
                 checks.append(claims.not_run(f"N={N}, n={int(n)}: {int(best)} > 0{tag}",
@@ -171,10 +171,10 @@ def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list
         if sub.empty:
             figures.empty_axes(axes[0, 0], f"{exp}: not run")
         else:
-            sub = sub.assign(**{"store.n": param(sub, "store.n", 0),
-                                "store.noise": param(sub, "store.noise", 0.0)})
-            table = per_trial(sub, ["store.n", "store.noise"], "rewards", "all")
-            figures.sweep_curve(axes[0, 0], table, "store.noise", "store.n",
+            sub = sub.assign(**{"store_n": param(sub, "store_n", 0),
+                                "store_noise": param(sub, "store_noise", 0.0)})
+            table = per_trial(sub, ["store_n", "store_noise"], "rewards", "all")
+            figures.sweep_curve(axes[0, 0], table, "store_noise", "store_n",
                                 label=lambda n: f"{int(n)}x{int(n)} VQEs",
                                 xlabel="noise (0 = lattice)", ylabel="mean rewards per episode")
         figs.append(figures.save(fig, out, CHAPTER, name, title,
@@ -195,7 +195,7 @@ def _rotation(df, budget, out):
     if sub.empty:
         figures.empty_axes(axes[0, 0], "ch5_m1_rotation: not run")
     else:
-        table = per_trial(sub.assign(angle=param(sub, "store.angle", 0.0)), ["angle"], "rewards")
+        table = per_trial(sub.assign(angle=param(sub, "store_angle", 0.0)), ["angle"], "rewards")
         figures.sweep_curve(axes[0, 0], table, "angle", xlabel="rotation of the 20x20 lattice "
                             "(degrees)", ylabel="mean rewards per episode")
         axes[0, 0].set_xticks(np.arange(0, 91, 15))
@@ -212,7 +212,7 @@ def _m2_noise_curves(df, budget, out):
         if n is None:
             figures.empty_axes(ax, "ch5_m2_noise: not run")
             continue
-        part = sub[param(sub, "store.n", 0) == n].assign(noise=lambda f: param(f, "store.noise",
+        part = sub[param(sub, "store_n", 0) == n].assign(noise=lambda f: param(f, "store_noise",
                                                                                0.0))
         figures.learning_curves(ax, part, "noise", label=lambda v: "lattice" if v == 0 else
                                 f"noise {v:g}")
@@ -226,15 +226,15 @@ def _heatmaps(df, budget, out):
     sub, used = experiment_frame(df, "ch5_m2_rotation", budget)
     figs = []
     for n, name in ((10, "fig5_13_heatmap_n10"), (20, "fig5_14_heatmap_n20")):
-        part = sub[param(sub, "store.n", 0) == n] if not sub.empty else sub
-        counts = sorted(param(part, "env.n_actions", 4).dropna().unique()) if len(part) else []
+        part = sub[param(sub, "store_n", 0) == n] if not sub.empty else sub
+        counts = sorted(param(part, "env_n_actions", 4).dropna().unique()) if len(part) else []
         fig, axes = figures.new(ncols=max(1, len(counts)), width=4.2, height=3.8)
         if not counts:
             figures.empty_axes(axes[0, 0], f"ch5_m2_rotation, n={n}: not run")
         for ax, N in zip(axes[0], counts, strict=False):
-            sel = part[param(part, "env.n_actions", 4) == N]
-            table = per_trial(sel.assign(v=param(sel, "store.angle", 0.0),
-                                         a=param(sel, "env.action_angle", 0.0)),
+            sel = part[param(part, "env_n_actions", 4) == N]
+            table = per_trial(sel.assign(v=param(sel, "store_angle", 0.0),
+                                         a=param(sel, "env_action_angle", 0.0)),
                               ["v", "a"], "rewards")
             figures.heatmap(ax, table, "a", "v", "action angle (degrees)",
                             "VQE angle (degrees)", cbar_label="mean rewards per episode")
@@ -249,14 +249,14 @@ def _heatmaps(df, budget, out):
 
 def _offset(df, budget, out):
     sub, used = experiment_frame(df, "ch5_m2_rotation", budget)
-    counts = sorted(param(sub, "env.n_actions", 4).dropna().unique()) if len(sub) else []
+    counts = sorted(param(sub, "env_n_actions", 4).dropna().unique()) if len(sub) else []
     fig, axes = figures.new(ncols=max(1, len(counts)), width=4.2)
     if not counts:
         figures.empty_axes(axes[0, 0], "ch5_m2_rotation: not run")
     sub = with_offset(sub) if len(sub) else sub
     for ax, N in zip(axes[0], counts, strict=False):
-        sel = sub[param(sub, "env.n_actions", 4) == N]
-        table = per_trial(sel.assign(n=param(sel, "store.n", 0)), ["n", "offset"], "rewards")
+        sel = sub[param(sub, "env_n_actions", 4) == N]
+        table = per_trial(sel.assign(n=param(sel, "store_n", 0)), ["n", "offset"], "rewards")
         figures.sweep_curve(ax, table, "offset", "n", label=lambda v: f"{int(v)}x{int(v)} VQEs",
                             xlabel=f"offset |VQE - action angle| folded by {360 / N:g} (deg)",
                             ylabel="mean rewards per episode")
@@ -275,7 +275,7 @@ def _rotation360(df, budget, out):
     if sub.empty:
         figures.empty_axes(axes[0, 0], "ch5_m2_rotation360: not run")
     else:
-        table = per_trial(sub.assign(n=param(sub, "store.n", 0), v=param(sub, "store.angle", 0.0)),
+        table = per_trial(sub.assign(n=param(sub, "store_n", 0), v=param(sub, "store_angle", 0.0)),
                           ["n", "v"], "rewards")
         figures.sweep_curve(axes[0, 0], table, "v", "n", label=lambda v: f"{int(v)}x{int(v)} VQEs",
                             xlabel="VQE angle (degrees); action angle 45",

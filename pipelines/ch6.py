@@ -30,7 +30,7 @@ BAND = "band: 95 % CI of the mean over trials"
 
 
 def _moving(sub: pd.DataFrame) -> pd.Series:
-    return param(sub, "env.moving", False).map(lambda v: str(v).lower() in ("true", "1", "1.0"))
+    return param(sub, "env_moving", False).map(lambda v: str(v).lower() in ("true", "1", "1.0"))
 
 
 def _frame(df, exp, budget):
@@ -53,7 +53,7 @@ def _c8(df, budget):
          "lattice) / lattice")
     checks = []
     for N in ACTIONS:
-        part = sub[param(sub, "env.n_actions", 4) == N] if not sub.empty else sub
+        part = sub[param(sub, "env_n_actions", 4) == N] if not sub.empty else sub
         if part.empty:
             checks.append(claims.not_run(f"N={N}", d.format(N=N)))
             continue
@@ -94,7 +94,7 @@ def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list
     figs = []
     sub, used = _frame(df, "ch6_m2_addition", budget)
     for N in sorted(FIG_M2, reverse=True):
-        part = sub[param(sub, "env.n_actions", 4) == N] if not sub.empty else sub
+        part = sub[param(sub, "env_n_actions", 4) == N] if not sub.empty else sub
         fig, axes = figures.new(ncols=2, width=5.0)
         if part.empty:
             for ax in axes[0]:

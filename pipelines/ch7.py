@@ -77,7 +77,7 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
 
 def _start_threshold(runs: pd.DataFrame) -> float | None:
     """The state count at which integration may start (store.adapt.merge_min_added), if known."""
-    col = "store.adapt.merge_min_added"
+    col = "store_adapt_merge_min_added"
     if col not in runs or runs[col].isna().all():
         return None
     return float(runs[col].dropna().iloc[0])

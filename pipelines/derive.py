@@ -28,7 +28,7 @@ def with_dims(df: pd.DataFrame) -> pd.DataFrame:
     """Add ``dims`` (bait world: 2 per bait area; default one bait area -> 2)."""
     out = df.copy()
     if "dims" not in out or out["dims"].isna().all():
-        out["dims"] = 2 * pd.to_numeric(param(df, "env.n_baits", 1), errors="coerce").fillna(1)
+        out["dims"] = 2 * pd.to_numeric(param(df, "env_n_baits", 1), errors="coerce").fillna(1)
     return out
 
 
@@ -41,7 +41,7 @@ def method_of(store_name) -> str:
 def with_method(df: pd.DataFrame) -> pd.DataFrame:
     """Add ``method`` from ``store.name`` (absent: "lattice")."""
     out = df.copy()
-    out["method"] = param(df, "store.name", "lattice").map(method_of)
+    out["method"] = param(df, "store_name", "lattice").map(method_of)
     return out
 
 
@@ -55,7 +55,7 @@ def fold_offset(vqe_angle, action_angle, n_actions) -> np.ndarray:
 def with_offset(df: pd.DataFrame) -> pd.DataFrame:
     """Add ``offset`` from store.angle, env.action_angle and env.n_actions (defaults 0, 0, 4)."""
     out = df.copy()
-    out["offset"] = fold_offset(param(df, "store.angle", 0.0).astype(float),
-                                param(df, "env.action_angle", 0.0).astype(float),
-                                param(df, "env.n_actions", 4).astype(float))
+    out["offset"] = fold_offset(param(df, "store_angle", 0.0).astype(float),
+                                param(df, "env_action_angle", 0.0).astype(float),
+                                param(df, "env_n_actions", 4).astype(float))
     return out

@@ -1,21 +1,30 @@
 """Read the records (docs/design.md, "Record layout") into one tidy pandas frame.
 
-The tidy frame has one row per (experiment, run_key, trial, episode) and these columns:
+The tidy frame has one row per (experiment, run_key, trial, episode) and the columns of the
+records (vqe.records.schema, version 3; the same names any Parquet reader sees):
 
 - keys: ``experiment, run_key, trial, seed, episode``;
 - metrics: ``rewards, wall_hits, n_states, store_bytes, seconds`` (vqe.result.EPISODE_COLUMNS);
 - bookkeeping: ``status`` ("ok" for a trial that ran; anything else is a failure whose reason is
-  in ``message``, e.g. the Q-Table's memory refusal), ``message``, ``budget`` (thesis | quick);
-- every swept parameter under its dotted key (``store.n``, ``env.n_actions``, ...).
+  in ``message``, e.g. the Q-Table's memory refusal), ``message``, ``budget`` (thesis | quick |
+  custom), ``key_version``, ``snapshot``, and the provenance ``finished_at, git_commit,
+  git_dirty``;
+- every configuration key as its column (``store_n``, ``env_n_actions``, ...:
+  vqe.records.schema.column_name; null where the point's trial does not read it) and the
+  per-episode extras ``extra_<name>``.
 
-Chapter 3 (nearest-neighbour search) rows carry their own columns (``method, n_sites, dims,
-build_s, query_s, bytes, recall``); they go through the same loader. Files of different sweeps
-hold different parameter columns, so the dataset's schema is the permissive union of the
-files' schemas (a column absent from a file reads as null).
+Chapter 3 (nearest-neighbour search) rows carry their measurements as extras (pipelines.ch3
+reads them under bare names: ``method, n_sites, dims, build_s, query_s, bytes, recall``). The
+frame equals what pandas, polars, pyarrow, dask or DuckDB read from ``<results>/runs`` (rows
+sorted, dtypes normalised by :func:`tidy`). A results dir not migrated yet (folders
+``runs/experiment=<id>/``, schema versions 1 and 2, dotted column names) is read too, with its
+columns renamed to today's names and a warning that ``python -m vqe.records.migrate`` upgrades
+it; a frame built in memory with dotted names (``store.n``) is renamed the same way by tidy.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +32,9 @@ import pandas as pd
 import pyarrow as pa
 import pyarrow.dataset as ds
 import pyarrow.parquet as pq
+
+from vqe.records.paths import LEGACY_PREFIX, RecordPaths
+from vqe.records.schema import RENAMED, config_keys, declared
 
 KEYS = ("experiment", "run_key", "trial", "seed", "episode")
 METRICS = ("rewards", "wall_hits", "n_states", "store_bytes", "seconds")
@@ -35,19 +47,24 @@ BUDGET_ORDER = ("thesis", "quick")  # preferred first when an experiment holds b
 
 def runs_dir(results: str | Path) -> Path:
     """The Parquet dataset root ``<results>/runs``."""
-    return Path(results) / "runs"
+    return RecordPaths.of(results).runs_root
 
 
-def _experiment_dirs(results: str | Path) -> list[Path]:
-    root = runs_dir(results)
-    if not root.is_dir():
-        return []
-    return sorted(p for p in root.glob("experiment=*") if p.is_dir())
+def _point_files(results: str | Path) -> list[tuple[str, Path]]:
+    """(experiment, file) of every point file, today's layout and the old one."""
+    paths = RecordPaths.of(results)
+    old = [(d.name[len(LEGACY_PREFIX):], f) for d in paths.legacy_runs()
+           for f in sorted(d.glob("*.parquet"))]
+    if old:
+        warnings.warn(f"{paths.root}: {len(old)} point files of an older schema (runs/"
+                      f"experiment=<id>/); python -m vqe.records.migrate {paths.root} upgrades "
+                      f"them", stacklevel=3)
+    return sorted(paths.point_files() + old)
 
 
 def experiments(results: str | Path) -> list[str]:
     """Experiment ids that have at least one record file."""
-    return [p.name.split("=", 1)[1] for p in _experiment_dirs(results) if any(p.glob("*.parquet"))]
+    return sorted({e for e, _ in _point_files(results)})
 
 
 def load_records(results: str | Path, experiment: str | list[str] | None = None) -> pd.DataFrame:
@@ -57,20 +74,17 @@ def load_records(results: str | Path, experiment: str | list[str] | None = None)
     pipeline can report "not run" instead of failing.
     """
     wanted = [experiment] if isinstance(experiment, str) else experiment
-    dirs = _experiment_dirs(results)
-    if wanted is not None:
-        dirs = [d for d in dirs if d.name.split("=", 1)[1] in wanted]
-    files = sorted(str(f) for d in dirs for f in d.glob("*.parquet"))
+    files = [str(f) for e, f in _point_files(results) if wanted is None or e in wanted]
     if not files:
         return empty_frame()
-    schema = pa.unify_schemas([pq.read_schema(f) for f in files], promote_options="permissive")
-    if "experiment" not in schema.names:
-        schema = schema.append(pa.field("experiment", pa.string()))
-    dataset = ds.dataset(files, format="parquet", schema=schema,
-                         partitioning=ds.partitioning(pa.schema([("experiment", pa.string())]),
-                                                      flavor="hive"),
-                         partition_base_dir=str(runs_dir(results)))
-    return tidy(dataset.to_table().to_pandas())
+    schemas = [pq.read_schema(f) for f in files]
+    want = declared()
+    if all(s.equals(want, check_metadata=False) for s in schemas):
+        schema = want
+    else:  # older files: the permissive union of their schemas (tidy renames their columns)
+        schema = pa.unify_schemas(schemas, promote_options="permissive")
+    table = ds.dataset(files, format="parquet", schema=schema).to_table()
+    return tidy(table.to_pandas())
 
 
 def empty_frame() -> pd.DataFrame:
@@ -79,9 +93,32 @@ def empty_frame() -> pd.DataFrame:
     return pd.DataFrame({c: pd.Series(dtype=object) for c in cols})
 
 
+def query_name(column: str) -> str:
+    """Today's name of a column of an older record or a frame built with dotted names:
+    ``store.n`` -> ``store_n``, ``extra.merged`` -> ``extra_merged`` (vqe.records.schema)."""
+    return column.replace(".", "_")
+
+
+def param_columns(df: pd.DataFrame) -> list[str]:
+    """The configuration-key columns of ``df`` but the two renamed ones (``budget``,
+    ``sweep_seed``): the parameters a sweep point is told apart by."""
+    keys = config_keys()
+    return [c for c in df.columns if c in keys and c not in RENAMED.values()]
+
+
+def _renamed(df: pd.DataFrame) -> pd.DataFrame:
+    """``df`` with dotted column names replaced by today's (filling a column both name)."""
+    dotted = [c for c in df.columns if "." in c]
+    for col in dotted:
+        new = query_name(col)
+        df[new] = df[new].combine_first(df[col]) if new in df else df[col]
+    return df.drop(columns=dotted)
+
+
 def tidy(df: pd.DataFrame) -> pd.DataFrame:
-    """Normalise dtypes of a records frame (from disk or built in memory) to the tidy schema."""
-    df = df.copy()
+    """Normalise a records frame (from disk or built in memory) to the tidy schema: today's
+    column names, dtypes, rows sorted by experiment, run_key, trial, episode."""
+    df = _renamed(df.copy())
     for col in ("experiment", "run_key", "status", "message", "budget"):
         if col not in df:
             df[col] = OK if col == "status" else ""
@@ -94,7 +131,7 @@ def tidy(df: pd.DataFrame) -> pd.DataFrame:
             df[col] = np.nan
         df[col] = pd.to_numeric(df[col], errors="coerce").astype(float)
     for col in df.columns:
-        if "." in col and df[col].dtype == object:
+        if (col in config_keys() or col.startswith("extra_")) and df[col].dtype == object:
             if any(isinstance(v, bool | np.bool_) for v in df[col].dropna()):
                 continue
             converted = pd.to_numeric(df[col], errors="coerce")
@@ -175,9 +212,12 @@ def run_params(df: pd.DataFrame, run_key: str) -> dict:
     if rows.empty:
         return {}
     row = rows.iloc[0]
-    keep = {"experiment", "budget"}
-    return {k: row[k] for k in rows.columns
-            if (k in keep or "." in k) and not (isinstance(row[k], float) and np.isnan(row[k]))}
+    keep = {"experiment", "budget", *param_columns(rows)}
+    return {k: row[k] for k in rows.columns if k in keep and not _missing(row[k])}
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and np.isnan(value))
 
 
 def load_mlflow_runs(results: str | Path) -> pd.DataFrame:

@@ -23,8 +23,17 @@ from scipy.spatial import cKDTree
 
 from pipelines import figures
 from pipelines.derive import param
-from pipelines.load import experiment_frame, find_snapshots, load_records, load_snapshot, run_params
+from pipelines.load import (
+    experiment_frame,
+    find_snapshots,
+    load_records,
+    load_snapshot,
+    param_columns,
+    run_params,
+)
+from vqe.records.paths import RecordPaths
 from vqe.records.regenerate import command as regenerate_command
+from vqe.records.schema import config_keys
 
 ORIGIN_MARKERS = {0: ("s", "cell"), 1: ("o", "arranged"), 2: ("^", "radius"),
                   3: ("x", "temporary"), 4: ("D", "added"), 5: ("*", "merged")}
@@ -137,8 +146,8 @@ def draw(ax, snap: dict, env_name: str = "", action_angle: float = 0.0, keep=Non
 
 
 def _env(params: dict) -> tuple[str, float]:
-    name = params.get("env.name", "")
-    angle = params.get("env.action_angle", 0.0)
+    name = params.get("env_name", "")
+    angle = params.get("env_action_angle", 0.0)
     return (str(name) if isinstance(name, str) else ""), float(angle)
 
 
@@ -191,17 +200,17 @@ def arrangement_figures(df, results, out, chapter="ch5", budget=None) -> list:
     """Figs. 5.1-5.9: lattice, jittered and rotated arrangements from the chapter 5 snapshots."""
     specs = [
         ("fig5_1_lattice", "Fig. 5.1: Model I, 10x10 lattice of VQEs", "ch5_m1_noise",
-         {"store.n": 10, "store.noise": "min"}),
+         {"store_n": 10, "store_noise": "min"}),
         ("fig5_2_jittered", "Fig. 5.2: Model I, 10x10 lattice with the largest noise",
-         "ch5_m1_noise", {"store.n": 10, "store.noise": "max"}),
+         "ch5_m1_noise", {"store_n": 10, "store_noise": "max"}),
         ("fig5_4_lattice20", "Fig. 5.4: Model I, 20x20 lattice", "ch5_m1_rotation",
-         {"store.angle": "min"}),
+         {"store_angle": "min"}),
         ("fig5_5_rotated45", "Fig. 5.5: Model I, 20x20 lattice rotated by 45 degrees",
-         "ch5_m1_rotation", {"store.angle": 45.0}),
+         "ch5_m1_rotation", {"store_angle": 45.0}),
         ("fig5_8_lattice_m2", "Fig. 5.8: Model II, 10x10 lattice", "ch5_m2_noise",
-         {"store.n": 10, "store.noise": "min"}),
+         {"store_n": 10, "store_noise": "min"}),
         ("fig5_9_jittered_m2", "Fig. 5.9: Model II, 10x10 lattice with the largest noise",
-         "ch5_m2_noise", {"store.n": 10, "store.noise": "max"}),
+         "ch5_m2_noise", {"store_n": 10, "store_noise": "max"}),
     ]
     return [_one(out, chapter, name, title, pick(df, results, exp, where, budget), exp)
             for name, title, exp, where in specs]
@@ -223,26 +232,26 @@ def addition_figures(df, results, out, chapter="ch6", budget=None) -> list:
     """Fig. 6.5 (first-stage wedges, N = 7 or the most actions recorded), final additions."""
     figs = [_one(out, chapter, "fig6_5_first_stage",
                  "Fig. 6.5: first-stage VQEs of the addition method (Model II): the N wedges",
-                 pick(df, results, "ch6_m2_addition", {"store.name": "addition",
-                                                      "env.n_actions": "max"}, budget),
+                 pick(df, results, "ch6_m2_addition", {"store_name": "addition",
+                                                      "env_n_actions": "max"}, budget),
                  "ch6_m2_addition", keep=_first_stage)]
     figs.append(_one(out, chapter, "fig6_8_addition_final",
                      "Fig. 6.8: VQEs after the addition method (Model II), final snapshot",
-                     pick(df, results, "ch6_m2_addition", {"store.name": "addition",
-                                                          "env.n_actions": "max"}, budget),
+                     pick(df, results, "ch6_m2_addition", {"store_name": "addition",
+                                                          "env_n_actions": "max"}, budget),
                      "ch6_m2_addition"))
     figs.append(_one(out, chapter, "fig6_17_addition_m1",
                      "Fig. 6.17: VQEs after the addition method (Model I, LBG), final snapshot",
-                     pick(df, results, "ch6_m1_addition", {"store.name": "addition",
-                                                          "env.moving": False}, budget),
+                     pick(df, results, "ch6_m1_addition", {"store_name": "addition",
+                                                          "env_moving": False}, budget),
                      "ch6_m1_addition"))
     return figs
 
 
 def integration_figures(df, results, out, chapter="ch7", budget=None) -> list:
     """Fig. 7.2 (after integration) and before/after with the changed-action area (Fig. 7.5)."""
-    after = pick(df, results, "ch7_integration", {"store.name": "integration"}, budget)
-    before = pick(df, results, "ch7_integration", {"store.name": "addition"}, budget)
+    after = pick(df, results, "ch7_integration", {"store_name": "integration"}, budget)
+    before = pick(df, results, "ch7_integration", {"store_name": "addition"}, budget)
     figs = [_one(out, chapter, "fig7_2_integration",
                  "Fig. 7.2: greedy actions on the VQEs after integration (Model I)", after,
                  "ch7_integration")]
@@ -285,7 +294,7 @@ def _pick_file(results, run_key: str, trial: int | None):
 
 def _regenerate_hint(results, run_key: str, trial: int | None) -> str:
     """``; regenerate it: <command>`` when ``run_key`` has records (else nothing)."""
-    if not list(Path(results, "runs").glob(f"experiment=*/{run_key}.parquet")):
+    if not any(f.stem == run_key for _, f in RecordPaths.of(results).point_files()):
         return ""
     return f"; regenerate it: {regenerate_command(results, run_key, trial or 0)}"
 
@@ -313,7 +322,8 @@ def figure_for_run(results, run_key: str, trial: int | None = None, out=None,
     draw(axes[0, 0], load_snapshot(row["path"]), env, angle, resolution=resolution)
     out = Path(out) if out else (Path(results) / "figures" / "partitions"
                                  / f"{run_key}-trial-{int(row['trial'])}.png")
-    swept = ", ".join(f"{k}={v}" for k, v in params.items() if "." in k)
+    keys = config_keys()  # shown as the configuration keys a user types
+    swept = ", ".join(f"{keys[k]}={v}" for k, v in params.items() if k in param_columns(df))
     cap = (f"experiment {row['experiment']} | budget {params.get('budget', '-')} | run {run_key} "
            f"trial {int(row['trial'])} | {swept}")
     fig_info = figures.save(fig, out.parent, "", out.stem, "Partition by greedy action", cap)

@@ -64,7 +64,7 @@ def test_quick_budget_cannot_confirm_absolute_levels():
 
 def test_integration_that_never_started_is_inconclusive():
     df = load.tidy(synthetic.make_records(experiments=["ch7_integration"]))
-    rows = df["store.name"] == "integration"
+    rows = df["store_name"] == "integration"
     df.loc[rows, "n_states"] = df.loc[rows, "n_states"].clip(upper=250)  # never reaches 300
     c10 = next(c for c in report.evaluate(df) if c.cid == "C10")
     assert c10.verdict == claims.INCONCLUSIVE

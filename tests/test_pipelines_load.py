@@ -1,4 +1,7 @@
-"""The loader reads the documented record layout (docs/design.md) back into the tidy frame."""
+"""The loader reads records back into the tidy frame: here the synthetic records, written in the
+layout of schema 2 (``runs/experiment=<id>/``, dotted names, the union of the files' columns),
+which the loader still reads, renamed to today's names (tests/test_records_readers.py reads a
+results dir of today's schema written by the driver)."""
 
 import numpy as np
 import pandas as pd
@@ -6,6 +9,7 @@ import pytest
 
 from pipelines import load, synthetic
 
+pytestmark = pytest.mark.filterwarnings("ignore:.*older schema:UserWarning")
 EXPS = ("ch2_qblock", "ch4_lattice", "ch6_m1_addition", "ch7_integration")
 
 
@@ -26,17 +30,28 @@ def test_round_trip_keeps_every_row_and_value(written):
     key = ["experiment", "run_key", "trial", "episode"]
     a = df.sort_values(key).reset_index(drop=True)
     b = load.tidy(frame).sort_values(key).reset_index(drop=True)
-    for col in ("rewards", "n_states", "seconds", "store.n", "env.n_baits"):
+    for col in ("rewards", "n_states", "seconds", "store_n", "env_n_baits"):
         np.testing.assert_allclose(a[col].to_numpy(float), b[col].to_numpy(float))
     assert (a["run_key"] == b["run_key"]).all()
 
 
-def test_columns_are_the_union_of_the_files(written):
+def test_columns_are_the_union_of_the_files_under_todays_names(written):
     root, _ = written
-    df = load.load_records(root)
-    assert {"store.n", "env.n_baits", "env.moving", "store.name"} <= set(df.columns)
+    with pytest.warns(UserWarning, match="older schema.*vqe.records.migrate"):
+        df = load.load_records(root)
+    assert {"store_n", "env_n_baits", "env_moving", "store_name"} <= set(df.columns)
+    assert not [c for c in df.columns if "." in c]
     ch4 = df[df["experiment"] == "ch4_lattice"]
-    assert ch4["env.n_baits"].isna().all() and ch4["store.n"].notna().all()
+    assert ch4["env_n_baits"].isna().all() and ch4["store_n"].notna().all()
+
+
+def test_tidy_renames_dotted_columns_and_fills_one_from_the_other():
+    frame = pd.DataFrame({"experiment": ["a", "a"], "run_key": ["k", "k"], "trial": [0, 1],
+                          "episode": [0, 0], "store.n": [3, None], "store_n": [None, 5.0],
+                          "extra.merged": [1, 2]})
+    df = load.tidy(frame)
+    assert df["store_n"].tolist() == [3, 5] and df["extra_merged"].tolist() == [1, 2]
+    assert "store.n" not in df and "extra.merged" not in df
 
 
 def test_one_experiment_and_missing_ones(written, tmp_path):
@@ -79,7 +94,7 @@ def test_snapshots_are_found_and_loaded(written):
     arrays = load.load_snapshot(row["path"])
     assert {"sites", "q", "visits", "origin", "stage", "obs_low", "obs_high"} <= set(arrays)
     params = load.run_params(load.load_records(root), row["run_key"])
-    assert params["experiment"] == row["experiment"] and "store.name" in params
+    assert params["experiment"] == row["experiment"] and "store_name" in params
 
 
 def test_mlflow_without_a_store_is_empty(tmp_path):

@@ -17,10 +17,14 @@ from vqe.records.keys import column_params, param_types, run_key
 from vqe.records.parquet import CorruptRecord, merge, read_point, split_trials, write_point
 from vqe.records.schema import (
     CORE_NAMES,
+    EXTRA_TYPES,
+    PROVENANCE_NAMES,
     STATUS_FAILED,
     STATUS_OK,
+    column_name,
+    config_keys,
+    declared,
     param_fields,
-    schema,
     trial_table,
 )
 from vqe.records.snapshots import npz_bytes, read_snapshot, write_snapshot
@@ -47,30 +51,70 @@ def rows(cfg: RunConfig, trial: int, status: str = STATUS_OK, n: int = 3) -> pa.
 
 
 def test_schema_holds_core_columns_and_every_hashed_key():
-    sch = schema()
+    sch = declared()
     assert sch.names[: len(CORE_NAMES)] == CORE_NAMES
+    assert sch.names[len(CORE_NAMES): len(CORE_NAMES) + 3] == PROVENANCE_NAMES
     cols = set(sch.names)
     for key in param_types():
         if key == "experiment":
             continue
-        name = {"seed": "sweep_seed", "budget.name": "budget"}.get(key, key)
+        name = {"seed": "sweep_seed", "budget.name": "budget"}.get(key, key.replace(".", "_"))
         assert name in cols, key
+        assert config_keys()[name] == key and column_name(key) == name
     assert sch.field("seed").type == pa.uint64()
-    assert sch.field("store.n").type == pa.int64()
-    assert sch.field("store.angle").type == pa.float64()
-    assert sch.field("env.moving").type == pa.bool_()
+    assert sch.field("store_n").type == pa.int64()
+    assert sch.field("store_angle").type == pa.float64()
+    assert sch.field("env_moving").type == pa.bool_()
+    assert sch.field("store_adapt_ratio_by_actions").type == pa.string()  # a mapping: JSON
+    assert sch.field("finished_at").type == pa.timestamp("us", tz="UTC")
+    assert sch.field("extra_stage").type == pa.int16()
     assert len(param_fields()) == len(param_types()) - 1
+    assert len(sch) == len(CORE_NAMES) + 3 + len(param_types()) - 1 + len(EXTRA_TYPES)
+    assert all(n.isidentifier() for n in sch.names)
 
 
-def test_a_point_has_the_columns_of_the_keys_its_trial_reads():
+def test_a_point_has_every_column_and_nulls_for_the_keys_its_trial_does_not_read():
     cfg = RunConfig()
     t = rows(cfg, 0)
-    assert t.schema.names[: len(CORE_NAMES)] == CORE_NAMES
-    params = [n for n in t.schema.names[len(CORE_NAMES):]]
-    assert "store.n" in params and "env.n_actions" in params and "budget" in params
-    assert not [n for n in params if n.startswith(("nn.", "store.adapt.", "store.angle"))]
+    assert t.schema.equals(declared())
+    assert t["store_n"].to_pylist() == [cfg.store.n] * 3  # read (at its default too)
+    assert t["env_n_actions"].to_pylist() == [cfg.env.n_actions] * 3
+    for unread in ("nn_dims", "store_angle", "store_adapt_merge_target", "extra_merged"):
+        assert t[unread].null_count == 3, unread
     assert t["key_version"].to_pylist() == [2] * 3 and t["snapshot"].to_pylist() == ["kept"] * 3
+    assert t["finished_at"].null_count == 3  # not given: unknown
     assert rows(cfg, 1, STATUS_FAILED)["snapshot"].to_pylist() == ["none"]
+
+
+def test_extras_are_declared_and_keep_their_values():
+    cfg = RunConfig()
+    common = dict(experiment="x", run_key=run_key(cfg), params=column_params(cfg, read_keys(cfg)),
+                  trial=0, seed=1, status=STATUS_OK, episodes=episodes(3))
+    t = trial_table(**common, extra={"merged": np.array([0, 2, 5]),
+                                     "over_integration": np.array([np.nan, 0.25, 0.5]),
+                                     "stage": np.array([1.0, 2.0, 2.0])})
+    assert t["extra_merged"].to_pylist() == [0, 2, 5]
+    assert t["extra_over_integration"].to_pylist() == [None, 0.25, 0.5]  # NaN: absent
+    assert t["extra_stage"].to_pylist() == [1, 2, 2] and t["extra_added"].null_count == 3
+    with pytest.raises(ValueError, match="'wobble' is not declared"):
+        trial_table(**common, extra={"wobble": np.zeros(3)})
+    with pytest.raises(ValueError, match="'stage'"):
+        trial_table(**common, extra={"stage": np.array([1.5, 2.0, 2.0])})
+
+
+def test_provenance_columns():
+    import datetime
+
+    cfg = RunConfig()
+    when = datetime.datetime(2027, 1, 2, 3, 4, 5, 678901, tzinfo=datetime.UTC)
+    common = dict(experiment="x", run_key=run_key(cfg), params=column_params(cfg, read_keys(cfg)),
+                  trial=0, seed=1, status=STATUS_OK, episodes=episodes(2))
+    t = trial_table(**common, finished_at=when, git_commit="ab" * 20, git_dirty=False)
+    assert t["finished_at"].to_pylist() == [when] * 2
+    assert t["git_commit"].to_pylist() == ["ab" * 20] * 2
+    assert t["git_dirty"].to_pylist() == [False] * 2
+    with pytest.raises(ValueError, match="timezone-aware"):
+        trial_table(**common, finished_at=when.replace(tzinfo=None))
 
 
 def test_trial_table_values():
@@ -80,7 +124,7 @@ def test_trial_table_values():
     assert t.num_rows == 3
     assert t["rewards"].to_pylist() == [20, 23, 26]
     assert t["episode"].to_pylist() == [0, 1, 2]
-    assert t["store.n"].to_pylist() == [12, 12, 12]
+    assert t["store_n"].to_pylist() == [12, 12, 12]
     assert t["budget"].to_pylist() == ["thesis"] * 3
     assert t["seed"].to_pylist() == [12345678901234567892] * 3
     f = rows(cfg, 1, STATUS_FAILED)
@@ -105,6 +149,24 @@ def test_write_read_round_trip_and_metadata(tmp_path):
     assert back["trial"].to_pylist() == [0, 0, 0, 1, 1, 1]
     assert json.loads(back.schema.metadata[b"vqe.swept"]) == ["store.n"]
     assert [p.name for p in tmp_path.iterdir()] == ["p.parquet"]  # no temp file left
+
+
+def test_write_point_uses_the_temp_folder_and_refuses_another_schema(tmp_path):
+    cfg = RunConfig()
+    cfg.budget.episodes = 3
+    table = merge(None, {0: rows(cfg, 0)})
+    args = dict(run_key=run_key(cfg), config_json="{}", swept=[], key_json="{}")
+    write_point(tmp_path / "runs" / "x" / "p.parquet", table, temp_dir=tmp_path / ".tmp", **args)
+    assert [p.name for p in (tmp_path / "runs" / "x").iterdir()] == ["p.parquet"]
+    assert list((tmp_path / ".tmp").iterdir()) == []
+    with pytest.raises(ValueError, match="column store_n"):
+        write_point(tmp_path / "q.parquet", table.drop_columns(["store_n"]), **args)
+    assert not (tmp_path / "q.parquet").exists()
+    renamed = table.rename_columns([c.replace("store_n", "store.n") for c in table.column_names])
+    pq.write_table(renamed.replace_schema_metadata({b"vqe.run_key": args["run_key"].encode()}),
+                   tmp_path / "old.parquet")
+    with pytest.raises(CorruptRecord, match="schema version 3"):
+        read_point(tmp_path / "old.parquet", args["run_key"])
 
 
 @pytest.mark.parametrize("damage", ["truncate", "flip", "garbage", "empty", "other_key",

@@ -118,8 +118,9 @@ def test_a_full_disk_during_mlflow_setup_leaves_the_folder_usable(tmp_path):
         (error,) = summary.tracking_errors
         assert "disk is full" in error or "No space left" in error, error
         assert "run the same command" in error and "\n" not in error
-        assert sorted(p.name for p in target.iterdir()) == [".mlflow.lock", "runs",
-                                                             "snapshots"]  # no store, no temp
+        assert sorted(p.name for p in target.iterdir()) == [
+            ".locks", ".mlflow.lock", ".tmp", "runs", "snapshots"]  # no store
+        assert not list((target / ".tmp").iterdir())  # no temporary file left
         ballast.unlink()
         again = run_sweep(pts, tracking=True)
         assert again.success and again.trials_run == 0, again.tracking_errors
@@ -201,7 +202,7 @@ def test_a_dask_scheduler_lost_mid_sweep(tmp_path):
                                   "launcher.backend=dask", f"launcher.address={address}"],
                                  cwd=REPO, env=env, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 180
-        while not list(target.glob("runs/experiment=*/*.parquet")):
+        while not list(target.glob("runs/*/*.parquet")):
             assert sweep.poll() is None, sweep.stderr.read()
             assert time.monotonic() < deadline
             time.sleep(0.1)
@@ -234,7 +235,7 @@ def test_sigterm_stops_like_ctrl_c_and_the_sweep_resumes(tmp_path):
     args = [sys.executable, "-m", "vqe", *LONG[:-1], f"results_dir={target}", "launcher.n_jobs=2"]
     proc = subprocess.Popen(args, cwd=REPO, env=env, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 180
-    while not list(target.glob("runs/experiment=*/*.parquet")):
+    while not list(target.glob("runs/*/*.parquet")):
         assert proc.poll() is None, proc.stderr.read()
         assert time.monotonic() < deadline
         time.sleep(0.1)

@@ -33,7 +33,7 @@ def test_experiment_runs_at_a_tiny_budget(name, results, monkeypatch):
     assert main(["-m", f"+experiment={name}", f"results_dir={results}", *tiny]) == 0
     points = sweep_points(f"+experiment={name}", f"results_dir={results}", *tiny)
     episodes = points[0].cfg.budget.episodes
-    files = sorted(Path(results, "runs", f"experiment={name}").glob("*.parquet"))
+    files = sorted(Path(results, "runs", name).glob("*.parquet"))
     assert sorted(f.stem for f in files) == sorted(p.run_key for p in points)
     for f in files:
         table = pq.read_table(f)

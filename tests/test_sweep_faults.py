@@ -17,7 +17,7 @@ import pytest
 
 from vqe.config import RunConfig
 from vqe.records.paths import RecordPaths
-from vqe.records.schema import STATUS_FAILED, STATUS_OK, STATUS_REFUSED
+from vqe.records.schema import RUN_CONTEXT_NAMES, STATUS_FAILED, STATUS_OK, STATUS_REFUSED
 from vqe.seeding import trial_seed
 from vqe.sweep import Point, run_sweep
 from vqe.trial import run_trial
@@ -48,10 +48,10 @@ def grid(results_dir, ns=(4, 6, 8), trials: int = 2, **dotted) -> list[Point]:
 
 
 def records(results_dir) -> dict[str, list[dict]]:
-    """Every point file's rows (timing column dropped), by file name."""
+    """Every point file's rows (the columns of when and where it ran dropped), by file name."""
     out = {}
-    for f in sorted(Path(results_dir, "runs").glob("experiment=*/*.parquet")):
-        rows = pq.read_table(f).drop_columns(["seconds"]).to_pylist()
+    for f in sorted(Path(results_dir, "runs").glob("*/*.parquet")):
+        rows = pq.read_table(f).drop_columns(list(RUN_CONTEXT_NAMES)).to_pylist()
         out[f"{f.parent.name}/{f.name}"] = sorted(rows, key=lambda r: (r["trial"],
                                                                       r["episode"] or 0))
     return out
@@ -103,7 +103,7 @@ def test_records_hold_exactly_what_run_trial_returns(tmp_path):
     pts = grid(tmp_path, ns=(5,), trials=2)
     summary = run_sweep(pts)
     assert summary.success and summary.ok == 2 and summary.trials_run == 2
-    rows = records(tmp_path)[f"experiment=tiny/{pts[0].run_key}.parquet"]
+    rows = records(tmp_path)[f"tiny/{pts[0].run_key}.parquet"]
     for trial in range(2):
         want = run_trial(pts[0].cfg, trial)
         got = [r for r in rows if r["trial"] == trial]

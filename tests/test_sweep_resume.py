@@ -62,7 +62,7 @@ def start(results_dir, log: Path) -> subprocess.Popen:
 def wait_for_files(results_dir, n: int, proc: subprocess.Popen, timeout: float = 120) -> None:
     deadline = time.monotonic() + timeout
     runs = Path(results_dir, "runs")
-    while len(list(runs.glob("experiment=*/*.parquet"))) < n:
+    while len(list(runs.glob("*/*.parquet"))) < n:
         assert proc.poll() is None, "the sweep ended before it could be killed"
         assert time.monotonic() < deadline, "no records appeared"
         time.sleep(0.02)

@@ -1,6 +1,7 @@
-"""results/thesis is an ordinary results dir (issue 14 item 2): the driver's layout, rule-2
-keys, records without snapshots that count as recorded. Rerunning a thesis experiment at the
-thesis budget against it runs nothing; asking for 12 trials runs only the two new ones."""
+"""results/thesis is an ordinary results dir (issue 14 item 2, issue 16 item 2): the driver's
+layout and schema, rule-2 keys, records without snapshots that count as recorded. Rerunning a
+thesis experiment at the thesis budget against it runs nothing; asking for 12 trials runs only
+the two new ones."""
 
 from __future__ import annotations
 
@@ -13,7 +14,9 @@ import pytest
 from test_configs import EXPERIMENTS, sweep_points
 
 from vqe.records.keys import KEY_VERSION
-from vqe.records.migrate import legacy_files
+from vqe.records.parquet import read_point
+from vqe.records.paths import RecordPaths
+from vqe.records.schema import declared
 from vqe.sweep import run_sweep
 from vqe.sweep.driver import plan
 
@@ -28,8 +31,7 @@ def fail_if_called(cfg, trial):
 def copied(request, tmp_path):
     """One shipped experiment's records, copied into a fresh results dir."""
     name = request.param
-    shutil.copytree(THESIS / "runs" / f"experiment={name}",
-                    tmp_path / "runs" / f"experiment={name}")
+    shutil.copytree(THESIS / "runs" / name, tmp_path / "runs" / name)
     return name, tmp_path
 
 
@@ -49,13 +51,17 @@ def test_a_thesis_experiment_rerun_against_its_records_runs_nothing(copied):
 
 
 def test_results_thesis_holds_one_rule_2_file_per_point():
+    paths = RecordPaths.of(THESIS)
+    assert sorted(p.name for p in paths.runs_root.iterdir()) == sorted(EXPERIMENTS)
+    assert not paths.legacy_runs()
     for name in EXPERIMENTS:
-        folder = THESIS / "runs" / f"experiment={name}"
-        files = sorted(folder.glob("*.parquet"))
-        assert files and not legacy_files(folder), name
+        files = sorted(paths.runs(name).glob("*.parquet"))
         keys = {p.run_key for p in sweep_points(f"+experiment={name}", "budget=thesis")}
         assert {f.stem for f in files} == keys, name  # every point of the sweep, no other
-        sample = pq.read_table(files[0])
+        for f in files:  # the declared schema, the current version
+            assert pq.read_schema(f).equals(declared(), check_metadata=False), f
+        sample = read_point(files[0], files[0].stem)
+        assert sample.schema.metadata[b"vqe.schema_version"] == b"3"
         assert set(sample["key_version"].to_pylist()) == {KEY_VERSION}
         assert set(sample["budget"].to_pylist()) == {"thesis"}
         ok = sample.filter(pc.equal(sample["status"], "ok"))

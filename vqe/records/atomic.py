@@ -1,4 +1,5 @@
-"""Atomic file replacement: write a hidden temporary file in the target's folder, fsync, rename.
+"""Atomic file replacement: write a hidden temporary file in the target's folder (or another
+folder of the same filesystem), fsync, rename.
 
 A reader (or a process started after a SIGKILL) sees either the old file or the complete new one,
 never a partial file under the final name. Temporary names carry the writer's pid, so leftovers of
@@ -17,17 +18,23 @@ from pathlib import Path
 _TEMP = re.compile(r"^\..+\.tmp-(\d+)-[0-9a-f]+$")
 
 
-def temp_path(path: Path) -> Path:
-    """A fresh hidden temporary name next to ``path`` (same filesystem, so rename is atomic)."""
-    return path.with_name(f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}")
+def temp_path(path: Path, folder: Path | None = None) -> Path:
+    """A fresh hidden temporary name for ``path`` in ``folder`` (default: next to it; it must be
+    on the same filesystem, so the rename is atomic)."""
+    name = f".{path.name}.tmp-{os.getpid()}-{secrets.token_hex(4)}"
+    return (path.parent if folder is None else Path(folder)) / name
 
 
 @contextlib.contextmanager
-def replacing(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path to write; on success fsync it and rename it over ``path``."""
+def replacing(path: str | os.PathLike, temp_dir: str | os.PathLike | None = None
+              ) -> Iterator[Path]:
+    """Yield a temporary path to write (in ``temp_dir``, default the target's folder); on
+    success fsync it and rename it over ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temp_path(path)
+    if temp_dir is not None:
+        Path(temp_dir).mkdir(parents=True, exist_ok=True)
+    tmp = temp_path(path, temp_dir)
     try:
         yield tmp
         fd = os.open(tmp, os.O_RDONLY)

@@ -4,7 +4,9 @@ A point file may hold fewer trials than a sweep asks for (the sweep was stopped,
 more now) and is then completed by the next run; it is never read as complete unless every
 trial it is asked for is in it. A file that cannot be read (truncated, a flipped byte: pages
 carry CRC checksums that are verified on read) or whose rows contradict its own key and budget
-raises :class:`CorruptRecord`; the driver moves it aside and recomputes its trials.
+raises :class:`CorruptRecord`; the driver moves it aside and recomputes its trials. So does a
+file whose columns are not those of the declared schema (vqe.records.schema.declared): every
+file of a results dir has that one schema, which is what lets every reader read the folder.
 """
 
 from __future__ import annotations
@@ -22,7 +24,6 @@ import pyarrow.parquet as pq
 from vqe.records import atomic
 from vqe.records.keys import KEY_VERSION
 from vqe.records.schema import (
-    CORE_FIELDS,
     DONE_STATUSES,
     META_CONFIG,
     META_KEY,
@@ -33,6 +34,7 @@ from vqe.records.schema import (
     SCHEMA_VERSION,
     SNAPSHOT_KEPT,
     STATUS_OK,
+    declared,
 )
 
 
@@ -58,15 +60,14 @@ def check(table: pa.Table, run_key: str, name: str = "table") -> None:
     meta = table.schema.metadata or {}
     if meta.get(META_RUN_KEY, b"").decode() != run_key:
         raise CorruptRecord(f"{name}: metadata run_key is not {run_key}")
-    for f in CORE_FIELDS:
-        if f.name not in table.column_names or table.schema.field(f.name).type != f.type:
-            raise CorruptRecord(f"{name}: column {f.name} missing or not {f.type}")
+    problem = schema_problem(table.schema)
+    if problem:
+        raise CorruptRecord(f"{name}: {problem}")
     if table.num_rows == 0:
         raise CorruptRecord(f"{name}: no rows")
     if pc.any(pc.not_equal(table["run_key"], run_key)).as_py():
         raise CorruptRecord(f"{name}: rows of another run_key")
-    episodes = int(table["budget.episodes"][0].as_py()) if "budget.episodes" in table.column_names \
-        else None
+    episodes = table["budget_episodes"][0].as_py()
     trial = table["trial"].to_numpy()
     status = table["status"].to_numpy(zero_copy_only=False)
     episode = table["episode"].to_numpy(zero_copy_only=False)
@@ -82,6 +83,21 @@ def check(table: pa.Table, run_key: str, name: str = "table") -> None:
                 raise CorruptRecord(f"{name}: trial {t} does not hold episodes 0..{len(want) - 1}")
         elif rows.sum() != 1:
             raise CorruptRecord(f"{name}: non-ok trial {t} has {rows.sum()} rows")
+
+
+def schema_problem(schema: pa.Schema) -> str:
+    """What keeps ``schema`` from being the declared one ("" if nothing): the first column
+    missing, extra, out of place or of another type."""
+    want = declared()
+    if schema.equals(want, check_metadata=False):
+        return ""
+    for i, f in enumerate(want):
+        if i >= len(schema) or schema.field(i).name != f.name:
+            return (f"column {f.name} missing or out of place: not schema version "
+                    f"{SCHEMA_VERSION} (python -m vqe.records.migrate upgrades older ones)")
+        if not schema.field(i).equals(f):
+            return f"column {f.name} is {schema.field(i)}, not {f}"
+    return f"column {schema.field(len(want)).name} is not in schema version {SCHEMA_VERSION}"
 
 
 def _per_trial(table: pa.Table | None, column: str) -> dict[int, str]:
@@ -115,26 +131,25 @@ def split_trials(table: pa.Table | None) -> dict[int, pa.Table]:
 def merge(existing: pa.Table | None, new: dict[int, pa.Table]) -> pa.Table:
     """Existing rows plus ``new`` trials: a new trial replaces an existing one only if the
     existing one is not done (failed); done trials are deterministic and kept as they are.
-    Column types are unified (an extra that is int64 in one trial and float64 in another, as
-    in records migrated from the shipped files, becomes float64)."""
+    Every table has the declared schema (vqe.records.schema.trial_table)."""
     parts = split_trials(existing)
     for trial, rows in new.items():
         old = parts.get(trial)
         if old is None or old["status"][0].as_py() not in DONE_STATUSES:
             parts[trial] = rows
     tables = [parts[t] for t in sorted(parts)]
-    merged = pa.concat_tables(
-        [t.replace_schema_metadata(None) for t in tables], promote_options="permissive"
-    )
+    merged = pa.concat_tables([t.replace_schema_metadata(None) for t in tables])
     return merged.combine_chunks()
 
 
 def write_point(
     path: str | os.PathLike, table: pa.Table, *, run_key: str, config_json: str, swept: list[str],
-    key_json: str,
+    key_json: str, temp_dir: str | os.PathLike | None = None,
 ) -> None:
     """Atomically replace ``path`` by ``table`` (zstd, page checksums, key metadata:
-    ``config_json`` every leaf of the configuration, ``key_json`` what run_key hashes)."""
+    ``config_json`` every leaf of the configuration, ``key_json`` what run_key hashes), written
+    first in ``temp_dir`` (RecordPaths.temp; default: beside ``path``). ValueError, before
+    anything is written, if ``table`` does not have the declared schema."""
     meta = {
         META_RUN_KEY: run_key.encode(),
         META_KEY_VERSION: str(KEY_VERSION).encode(),
@@ -144,7 +159,10 @@ def write_point(
         META_VERSION: SCHEMA_VERSION.encode(),
     }
     table = table.replace_schema_metadata(None)
-    with atomic.replacing(path) as tmp:
+    problem = schema_problem(table.schema)
+    if problem:
+        raise ValueError(f"{Path(path).name}: {problem}")
+    with atomic.replacing(path, temp_dir) as tmp:
         # no statistics, dictionaries or embedded Arrow schema (Parquet's own types give the
         # same Arrow types back): a point's file is small and read whole, and these were 60 %
         # of a 200-row file

@@ -67,8 +67,7 @@ class Rebuilt:
 def recorded_points(paths: RecordPaths) -> tuple[list[RecordedPoint], list[str]]:
     """Every readable point file under ``paths.root/runs``, and a line per unreadable one."""
     points, skipped = [], []
-    for file in sorted(paths.root.glob("runs/experiment=*/*.parquet")):
-        experiment = file.parent.name.split("=", 1)[1]
+    for experiment, file in paths.point_files():
         try:
             table = read_point(file, file.stem)
         except (CorruptRecord, OSError) as err:

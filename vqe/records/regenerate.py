@@ -40,8 +40,9 @@ def command(results_dir: str | Path, run_key: str, trial: int = 0) -> str:
 
 def find(paths: RecordPaths, run_key: str) -> tuple[str, Path]:
     """(experiment, point file) of ``run_key`` under ``paths``."""
-    for f in sorted((paths.root / "runs").glob(f"experiment=*/{run_key}.parquet")):
-        return f.parent.name.split("=", 1)[1], f
+    for experiment, f in paths.point_files():
+        if f.stem == run_key:
+            return experiment, f
     raise RegenerateError(f"no point file {run_key}.parquet under {paths.root}/runs")
 
 
@@ -81,7 +82,8 @@ def regenerate(results_dir: str | Path, run_key: str, trial: int = 0,
         table = table.set_column(table.schema.get_field_index("snapshot"),
                                  table.schema.field("snapshot"), kept)
         write_point(file, table, run_key=run_key, config_json=meta[META_CONFIG].decode(),
-                    swept=json.loads(meta[META_SWEPT]), key_json=meta[META_KEY].decode())
+                    swept=json.loads(meta[META_SWEPT]), key_json=meta[META_KEY].decode(),
+                    temp_dir=paths.temp)
     return snap
 
 

@@ -12,6 +12,7 @@ value store's refusal to allocate as ``refused`` (a deterministic result); the s
 
 from __future__ import annotations
 
+import datetime
 import logging
 import time
 from collections import deque
@@ -34,6 +35,7 @@ from vqe.records.parquet import (
     write_point,
 )
 from vqe.records.paths import RecordPaths
+from vqe.records.provenance import git_state
 from vqe.records.schema import (
     DONE_STATUSES,
     STATUS_FAILED,
@@ -95,7 +97,7 @@ class SweepSummary:
     tracking_errors: list[str] = field(default_factory=list)  # MLflow problems (records are safe)
     interrupted: bool = False  # stopped by Ctrl-C or SIGTERM (finished trials are recorded)
     stopped: str = ""  # the error that stopped the sweep early, one line ("" if none)
-    legacy: list[str] = field(default_factory=list)  # point files keyed by an older key rule
+    legacy: list[str] = field(default_factory=list)  # point files of an older schema or key rule
 
     @property
     def failed(self) -> int:
@@ -120,8 +122,8 @@ class SweepSummary:
             out.append("sweep: every point is recorded: nothing to run")
         if self.legacy:
             out.append(f"records: {len(self.legacy)} point files under {self.results_dir}/runs "
-                       f"are keyed by an older rule and not reused (e.g. {self.legacy[0]}); "
-                       f"`python -m vqe.records.migrate {self.results_dir}` re-keys them")
+                       f"are of an older schema and not reused (e.g. {self.legacy[0]}); "
+                       f"`python -m vqe.records.migrate {self.results_dir}` upgrades them")
         for f in self.failures[:max_failures]:
             out.append(f"failed: {f.experiment} {f.run_key} trial {f.trial}: {f.message}")
         if self.failed > max_failures:
@@ -260,10 +262,8 @@ def run_sweep(
     if tracking:
         check_tracking_uri(points[0].cfg.mlflow_uri)
 
-    for exp in {p.experiment for p in points}:
-        atomic.remove_stale_temps(paths.runs(exp))
-        keys = {p.run_key for p in points if p.experiment == exp}
-        summary.legacy += [str(f) for f in legacy_files(paths.runs(exp), skip=keys)]
+    atomic.remove_stale_temps(paths.temp)
+    summary.legacy = [str(f) for f in legacy_files(paths, {p.experiment for p in points})]
     done_before = {p.run_key: _recorded(paths, p) for p in points}
     complete = [p for p in points if set(range(p.cfg.trials)) <= done_before[p.run_key]]
     summary.points_before = len(complete)
@@ -326,14 +326,16 @@ def run_sweep(
         p = state.point
         merged = merge(state.table, state.new)
         write_point(paths.point(p.experiment, p.run_key), merged, run_key=p.run_key,
-                    config_json=p.config_json, swept=list(p.swept), key_json=p.key_json)
+                    config_json=p.config_json, swept=list(p.swept), key_json=p.key_json,
+                    temp_dir=paths.temp)
         state.table, state.new, state.last_flush = merged, {}, time.monotonic()
 
     def record(state: _Open, trial: int, outcome: Outcome) -> None:
         p = state.point
         outcome = _check_result(outcome, p, trial)
         seed = trial_seed(p.cfg.seed, trial)
-        common = dict(experiment=p.experiment, run_key=p.run_key, params=p.params, trial=trial)
+        common = dict(experiment=p.experiment, run_key=p.run_key, params=p.params, trial=trial,
+                      finished_at=datetime.datetime.now(datetime.UTC), **git_state())
         if outcome.status == STATUS_OK:
             r = outcome.result
             write_snapshot(paths.snapshot(p.experiment, p.run_key, trial), r.snapshot)
