@@ -62,7 +62,8 @@ from vqe.worlds.spec import obs_dim
 
 INT64_MIN, INT64_MAX = -(2**63), 2**63 - 1
 INT32_MAX = 2**31 - 1
-# experiment names a folder (runs/experiment=<id>/): one safe path part, at most 200 characters
+# experiment names a folder (runs/<id>/): one safe path part, at most 200 characters, never
+# hidden and without "=" (a hive-style name: every Parquet reader would add a column for it)
 EXPERIMENT_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,199}")
 # what one sweep has one value of: it writes to one place and runs on one pool
 SWEEP_CONSTANTS = ("results_dir", "mlflow_uri",
