@@ -14,13 +14,17 @@ export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
 help: ## list every target with a line each
 	@grep -E '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | sed -E 's/:.*## /\t/' | awk -F'\t' '{printf "  make %-14s %s\n", $$1, $$2}'
 
-$(STAMP): pyproject.toml requirements.lock
+# Every package installed is pinned: runtime ones in requirements.lock, the tools (tests, lint,
+# Dask, the build backend, pip itself) in requirements-dev.lock
+LOCKS := -c requirements.lock -c requirements-dev.lock
+
+$(STAMP): pyproject.toml requirements.lock requirements-dev.lock
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -c requirements.lock -e '.[dev]'
+	$(BIN)/pip install --quiet $(LOCKS) --upgrade pip
+	$(BIN)/pip install --quiet $(LOCKS) --build-constraint requirements-dev.lock -e '.[dev]'
 	touch $(STAMP)
 
-install: $(STAMP) ## create .venv and install the pinned dependencies (requirements.lock)
+install: $(STAMP) ## create .venv, install vqe (editable) and the pinned dependencies (*.lock)
 
 # pytest-xdist workers: the suite is single-threaded Python, subprocesses and waits, so two
 # workers on two cores take about half the wall time (TEST_WORKERS=0: one process)

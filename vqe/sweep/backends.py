@@ -112,12 +112,25 @@ class LokyPool(Pool):
         return out
 
 
+DASK_MISSING = ("launcher.backend=dask: Dask's distributed package is not installed here: "
+                "pip install 'vqe[dask]' (nothing was computed)")
+
+
+def dask_client_class():
+    """``distributed.Client``; an EnvironmentFault (one line, exit status 3) naming the extra
+    to install when Dask is not installed (it is the ``vqe[dask]`` extra)."""
+    try:
+        from distributed import Client
+    except ImportError as err:
+        raise EnvironmentFault(DASK_MISSING) from err
+    return Client
+
+
 class DaskPool(Pool):
     name = "dask"
 
     def __init__(self, address: str) -> None:
-        from distributed import Client
-
+        Client = dask_client_class()
         if not address:
             raise ConfigError("launcher.address: required for launcher.backend=dask "
                               "(tcp://HOST:PORT of the scheduler)")

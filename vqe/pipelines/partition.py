@@ -21,10 +21,11 @@ import numpy as np
 import pandas as pd
 from scipy.spatial import cKDTree
 
-from pipelines import figures
-from pipelines.derive import param
-from pipelines.load import experiment_frame, find_snapshots, load_records, load_snapshot, run_params
 from vqe.records.regenerate import command as regenerate_command
+
+from . import figures
+from .derive import param
+from .load import experiment_frame, find_snapshots, load_records, load_snapshot, run_params
 
 ORIGIN_MARKERS = {0: ("s", "cell"), 1: ("o", "arranged"), 2: ("^", "radius"),
                   3: ("x", "temporary"), 4: ("D", "added"), 5: ("*", "merged")}
@@ -322,8 +323,8 @@ def figure_for_run(results, run_key: str, trial: int | None = None, out=None,
 
 def main(argv=None) -> int:
     """Command line: draw the partition of one run point's snapshot."""
-    ap = argparse.ArgumentParser(prog="python -m pipelines.partition", description=__doc__
-                                 .split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog=f"python -m {__package__}.partition",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("run_key")
     ap.add_argument("--trial", type=int, default=None, help="trial index (default: the first)")
     ap.add_argument("--results", default="results", help="results directory (default results)")

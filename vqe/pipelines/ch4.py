@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pipelines import claims, figures
-from pipelines.derive import param, with_method
-from pipelines.load import experiment_frame
-from pipelines.stats import per_trial
+from . import claims, figures
+from .derive import param, with_method
+from .load import experiment_frame
+from .stats import per_trial
 
 CHAPTER = "ch4"
 EXPERIMENTS = ("ch4_lattice", "ch4_radius")

@@ -20,8 +20,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from pipelines import stats  # noqa: E402
-from pipelines.load import ok_rows  # noqa: E402
+from . import stats  # noqa: E402
+from .load import ok_rows  # noqa: E402
 
 # Distinct colours for actions (Model I: straight red, right blue, left green as thesis Fig. 4.4)
 ACTION_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as sps
 
-from pipelines.load import ok_rows
+from .load import ok_rows
 
 WINDOWS = ("all", "first25", "last25", "last")
 BOOT = 5000  # bootstrap resamples

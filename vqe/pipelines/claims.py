@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pipelines import stats
+from . import stats
 
 REPRODUCED = "reproduced"
 NOT_REPRODUCED = "not reproduced"

@@ -10,10 +10,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pipelines import claims, figures
-from pipelines.derive import param, with_dims
-from pipelines.load import OK, REFUSED, experiment_frame, ok_rows
-from pipelines.stats import per_trial
+from . import claims, figures
+from .derive import param, with_dims
+from .load import OK, REFUSED, experiment_frame, ok_rows
+from .stats import per_trial
 
 CHAPTER = "ch2"
 EXPERIMENT = "ch2_qblock"

@@ -14,8 +14,8 @@ import sys
 import time
 from pathlib import Path
 
-from pipelines import chapters, report
-from pipelines.load import load_records
+from . import chapters, report
+from .load import load_records
 
 
 def run(target: str, results: str | Path = "results", budget: str | None = None,
@@ -47,7 +47,8 @@ def run(target: str, results: str | Path = "results", budget: str | None = None,
 
 def main(argv=None) -> int:
     """Parse arguments and run."""
-    ap = argparse.ArgumentParser(prog="python -m pipelines", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog=f"python -m {__package__}",
+                                 description=__doc__.split("\n\n")[0])
     ap.add_argument("target", help=f"{' | '.join(chapters.NAMES)} | all | report")
     ap.add_argument("--results", default="results", help="results directory (default: results)")
     ap.add_argument("--budget", default=None, choices=("thesis", "quick"),

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import pandas as pd
 
-from pipelines import claims, figures, partition
-from pipelines.derive import param, with_method
-from pipelines.load import experiment_frame
-from pipelines.stats import per_trial
+from . import claims, figures, partition
+from .derive import param, with_method
+from .load import experiment_frame
+from .stats import per_trial
 
 CHAPTER = "ch6"
 EXPERIMENTS = ("ch6_m2_addition", "ch6_m1_addition")

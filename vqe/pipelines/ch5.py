@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pipelines import claims, figures, partition
-from pipelines.derive import param, with_offset
-from pipelines.load import experiment_frame
-from pipelines.stats import per_trial
+from . import claims, figures, partition
+from .derive import param, with_offset
+from .load import experiment_frame
+from .stats import per_trial
 
 CHAPTER = "ch5"
 EXPERIMENTS = ("ch5_m1_noise", "ch5_m1_rotation", "ch5_m2_noise", "ch5_m2_rotation",

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipelines import chapters, claims
-from pipelines.load import experiment_frame, ok_rows, summary
+from . import chapters, claims
+from .load import experiment_frame, ok_rows, summary
 
 VERDICT_COLOURS = {claims.REPRODUCED: "#1a7f37", claims.NOT_REPRODUCED: "#cf222e",
                    claims.INCONCLUSIVE: "#9a6700", claims.NOT_RUN: "#6e7781"}

@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from pipelines import claims, figures
-from pipelines.load import experiment_frame, ok_rows
+from . import claims, figures
+from .load import experiment_frame, ok_rows
 
 CHAPTER = "ch3"
 EXPERIMENT = "ch3_nn"

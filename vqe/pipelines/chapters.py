@@ -12,7 +12,7 @@ def module(name: str) -> ModuleType:
     """The pipeline module of one chapter (``ch2`` ... ``ch7``)."""
     if name not in NAMES:
         raise ValueError(f"unknown chapter {name!r}: choose one of {', '.join(NAMES)} or all")
-    return importlib.import_module(f"pipelines.{name}")
+    return importlib.import_module(f".{name}", __package__)
 
 
 def modules() -> list[ModuleType]:
