@@ -25,9 +25,8 @@ EXTRA = (  # per-job value overrides that must keep Hydra's meaning
 
 def composed_both_ways(name: str, k: int = 6):
     with hydra_compose([f"+experiment={name}"]) as (cfg, loader):
-        sw = cfg.hydra.sweeper
-        jobs = job_overrides(loader, cfg, dict(sw.params or {}), dict(sw.quick_params or {}),
-                             [f"+experiment={name}"])
+        jobs = job_overrides(loader, dict(cfg.hydra.sweeper.params or {}),
+                             [f"experiment={name}"])
         rng = random.Random(name)
         sample = [[*rng.choice(jobs), *rng.choice(EXTRA)] for _ in range(k)]
         composer = Composer(loader, cfg)
@@ -57,7 +56,7 @@ def test_fast_composition_equals_hydra(name):
 def test_the_fast_path_is_taken_for_plain_values_only():
     with hydra_compose(["+experiment=ch5_m2_noise"]) as (cfg, loader):
         composer = Composer(loader, cfg)
-        _, resolved, interps = composer._base(("+experiment=ch5_m2_noise",))
+        _, resolved, interps = composer._base(("experiment=ch5_m2_noise",))
         parse = composer._parse
         assert composer._fast(resolved, interps, [parse("store.noise=3")]) is not None
         assert composer._fast(resolved, interps, [parse("budgets.quick.turns=9")]) is None

@@ -9,7 +9,7 @@ from types import MappingProxyType
 
 import pytest
 
-from vqe.app import CONF_DIR, register
+from vqe.app import CONF_DIR, experiment_overrides, register
 from vqe.sweep.compose import compose_points
 from vqe.sweep.hydra_launch import job_overrides
 
@@ -35,17 +35,17 @@ def hydra_compose(overrides):
 
     register()
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
-        cfg = compose("config", overrides=list(overrides), return_hydra_config=True)
+        cfg = compose("config", overrides=experiment_overrides(list(overrides)),
+                      return_hydra_config=True)
         yield cfg, GlobalHydra.instance().config_loader()
 
 
 def sweep_points(*arguments):
     """The points ``python -m vqe -m ARGUMENTS`` would run (composed and validated)."""
+    arguments = experiment_overrides(list(arguments))
     plain = [a for a in arguments if "," not in a and "range(" not in a]
     with hydra_compose(plain) as (cfg, loader):
-        sw = cfg.hydra.sweeper
-        jobs = job_overrides(loader, cfg, dict(sw.params or {}), dict(sw.quick_params or {}),
-                             list(arguments))
+        jobs = job_overrides(loader, dict(cfg.hydra.sweeper.params or {}), arguments)
         return compose_points(loader, cfg, jobs, cfg.hydra.launcher.get("trial_fn"))
 
 

@@ -29,11 +29,11 @@ def _resolved(cfg) -> dict:
 
 
 def test_ch3_nn_composes_and_one_quick_point_runs():
-    cfg = _compose(["+experiment=ch3_nn", "budget=quick", "nn.method=kdtree",
+    cfg = _compose(["experiment=ch3_nn", "budget=quick", "nn.method=kdtree",
                     "nn.arrangement=radius", "nn.n_sites=100", "nn.dims=8"])
-    params = OmegaConf.to_container(cfg.hydra.sweeper.params)
-    assert params["nn.n_sites"] == "100,1000,10000,100000"
-    assert params["nn.dims"] == "2,4,8,16,24,32,40"
+    params = OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)
+    assert params["nn.n_sites"] == "100,1000"  # the quick grid (budget=quick)
+    assert params["nn.dims"] == "2,8"
     assert set(params["nn.method"].split(",")) == {"brute", "kdtree", "grid", "lsh", "ann"}
     data = _resolved(cfg)
     assert data["nn"]["queries"] == 200 and data["trials"] == 1
@@ -43,7 +43,10 @@ def test_ch3_nn_composes_and_one_quick_point_runs():
 
 
 def test_ch3_nn_thesis_budget():
-    cfg = _compose(["+experiment=ch3_nn"])
+    cfg = _compose(["experiment=ch3_nn"])
+    params = OmegaConf.to_container(cfg.hydra.sweeper.params, resolve=True)
+    assert params["nn.n_sites"] == "100,1000,10000,100000"
+    assert params["nn.dims"] == "2,4,8,16,24,32,40"
     data = _resolved(cfg)
     assert data["nn"]["queries"] == 1000 and data["nn"]["repeats"] == 5
     assert data["nn"]["rss_trials"] == 1 and data["trials"] == 3

@@ -1,11 +1,12 @@
 """``python -m vqe``: the Hydra app. One configuration (all its trials), or a sweep with ``-m``.
 
     python -m vqe store=vqe store.n=20 env=model1 trials=3
-    python -m vqe -m +experiment=ch5_m2_rotation               # the whole thesis sweep
-    python -m vqe -m +experiment=ch5_m2_rotation budget=quick  # its reduced budget and grid
-    python -m vqe -m +experiment=ch5_m1_noise store.n=10,20 launcher.backend=dask \\
+    python -m vqe -m experiment=ch5_m2_rotation               # the whole thesis sweep
+    python -m vqe -m experiment=ch5_m2_rotation budget=quick  # its reduced budget and grid
+    python -m vqe -m experiment=ch5_m1_noise store.n=10,20 launcher.backend=dask \\
         launcher.address=tcp://HOST:8786
 
+``vqe`` (the console script) is the same. ``+experiment=<id>`` is taken as ``experiment=<id>``.
 Both modes go through the same driver (vqe.sweep) and write the same records under
 ``results_dir``. Errors a user can cause (an unknown key or experiment, a wrong type, a value out
 of range) are reported before anything is written, as one line on stderr naming the key, with
@@ -31,7 +32,9 @@ from omegaconf import DictConfig
 
 from vqe.config import ConfigError, RunConfig
 
-CONF_DIR = str(Path(__file__).resolve().parent.parent / "conf")
+# The configs ship inside the package (vqe/conf; the checkout's top-level conf/ is a symlink to
+# it), so an installed vqe finds them wherever it is installed.
+CONF_DIR = str(Path(__file__).resolve().parent / "conf")
 EXIT_FAILED = 1  # some trials failed (recorded as such); the rest of the sweep ran
 EXIT_CONFIG = 2  # the configuration is wrong; nothing ran, nothing was written
 EXIT_ENVIRONMENT = 3  # the machine, filesystem, scheduler or tracking server is not usable
@@ -76,6 +79,7 @@ class ValidateCallback(Callback):
     def _check(config: DictConfig, single: bool) -> None:
         """Ranges; and for a single run, the refusal of an override its point does not read
         (a sweep's points are checked together by the launcher, vqe.sweep.compose)."""
+        from vqe.sweep.backends import dask_client_class
         from vqe.sweep.compose import to_run_config
         from vqe.sweep.preflight import EnvironmentFault, UnusableEnvironment, check_results_dir
 
@@ -87,6 +91,8 @@ class ValidateCallback(Callback):
             raise InvalidConfig(err) from err
         try:  # before Hydra makes its folder under results_dir (writes nothing itself)
             check_results_dir(cfg.results_dir, create=False)
+            if cfg.launcher.backend == "dask":
+                dask_client_class()  # installed? ("pip install 'vqe[dask]'" if not)
         except EnvironmentFault as err:
             raise UnusableEnvironment(err) from err
 
@@ -100,13 +106,15 @@ def _refuse_unread_override(cfg: RunConfig, config: DictConfig) -> None:
     refuse_unread([Point(cfg, overrides, trial_fn)], [overrides])
 
 
-def task(cfg: DictConfig) -> None:
-    """Hydra's task function for a single run: the one point through the sweep driver."""
+def task(cfg: DictConfig) -> float | None:
+    """Hydra's task function for a single run: the one point through the sweep driver. Returns
+    the point's objective (vqe.sweep.hydra_launch.objective), for a sweeper that optimizes it
+    with a launcher that runs one job at a time (Hydra's basic launcher, submitit)."""
     from hydra.core.hydra_config import HydraConfig
 
     from vqe.sweep.compose import to_run_config
     from vqe.sweep.driver import SweepFailed, run_sweep
-    from vqe.sweep.hydra_launch import report
+    from vqe.sweep.hydra_launch import objective, report
     from vqe.sweep.points import Point
     from vqe.sweep.preflight import UnusableEnvironment
     from vqe.sweep.work import DEFAULT_TRIAL_FN
@@ -122,6 +130,7 @@ def task(cfg: DictConfig) -> None:
     report(summary)
     if not summary.success:
         raise SweepFailed(summary)
+    return objective(point)
 
 
 def _allowed_keys(err) -> str:
@@ -143,14 +152,14 @@ def error_line(err: BaseException) -> str:
 
     if isinstance(err, ConfigError):
         return str(err)
+    if isinstance(err.__cause__, ConfigError):  # raised in a plugin Hydra instantiated
+        return str(err.__cause__)
     if isinstance(err, MissingConfigException):
         missing = err.missing_cfg_file or ""
         group, _, name = missing.rpartition("/")
         if err.options and group:
             return f"unknown {group} {name!r}: available " + ", ".join(sorted(err.options))
         return str(err).strip().splitlines()[0]
-    if "Could not override 'experiment'" in str(err):
-        return "experiment: select one with +experiment=<id> (ids: conf/experiment/)"
     if isinstance(err, OverrideParseException):
         return str(err).strip().splitlines()[0]
     cause = err if isinstance(err, OmegaConfBaseException) else err.__cause__
@@ -167,6 +176,13 @@ def error_line(err: BaseException) -> str:
         where = text[0].split(":", 1)[0]
         return f"{where}: {text[1]}"
     return text[0] if text else type(err).__name__
+
+
+def experiment_overrides(args: list[str]) -> list[str]:
+    """``+experiment=<id>`` as ``experiment=<id>``: the experiment group has a default (none,
+    conf/config.yaml), which Hydra selects with ``experiment=<id>`` and refuses to append to;
+    both spellings are in use (Hydra's documentation writes ``+experiment``)."""
+    return [a.removeprefix("+") if a.startswith("+experiment=") else a for a in args]
 
 
 def _config_errors() -> tuple[type[BaseException], ...]:
@@ -187,6 +203,7 @@ def main(argv: list[str] | None = None) -> int:
     register()
     if argv is not None:
         sys.argv = [sys.argv[0], *argv]
+    sys.argv = [sys.argv[0], *experiment_overrides(sys.argv[1:])]
     entry = hydra.main(config_path=CONF_DIR, config_name="config", version_base="1.3")(task)
     in_main = threading.current_thread() is threading.main_thread()  # signals: main only
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None

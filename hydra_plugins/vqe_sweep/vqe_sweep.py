@@ -17,25 +17,31 @@ from omegaconf import DictConfig
 
 
 class VQESweeper(BasicSweeper):
-    """Hydra's cartesian sweeper, plus ``quick_params``: at ``budget=quick`` its entries replace
-    the entries of ``params`` with the same key. All jobs go to the launcher in one batch."""
+    """Hydra's cartesian sweeper over ``hydra.sweeper.params`` (the selected budget's grid,
+    conf/config.yaml) and the command line, handing every job to the launcher in one batch
+    (the vqe launcher composes thousands of jobs at once, vqe.sweep.compose)."""
 
     def __init__(self, max_batch_size: int | None = None, params: dict | None = None,
                  quick_params: dict | None = None) -> None:
+        if quick_params:
+            from vqe.config import ConfigError
+
+            raise ConfigError("hydra.sweeper.quick_params: the quick grid is now "
+                              "budgets.quick.grid (docs/sweeps.md)")
         super().__init__(max_batch_size=None, params=params)
-        self.quick_params = dict(quick_params or {})
 
     def sweep(self, arguments: list[str]) -> Any:
         from vqe.sweep.hydra_launch import job_overrides
 
         assert self.config is not None and self.launcher is not None
-        batch = job_overrides(self.hydra_context.config_loader, self.config, dict(self.params),
-                              self.quick_params, arguments)
+        batch = job_overrides(self.hydra_context.config_loader, dict(self.params or {}),
+                              arguments)
         return [self.launcher.launch(batch, initial_job_idx=0)]
 
 
 class VQELauncher(Launcher):
-    """Receives every sweep point at once and hands them to ``vqe.sweep.run_sweep``."""
+    """Hands each batch of jobs to ``vqe.sweep.run_sweep``: every job at once from the vqe
+    sweeper, a batch at a time from another (basic with max_batch_size, optuna, ...)."""
 
     def __init__(self, trial_fn: str = "vqe.trial:run_trial") -> None:
         self.trial_fn = trial_fn
@@ -53,4 +59,4 @@ class VQELauncher(Launcher):
 
         assert self.config is not None and self.hydra_context is not None
         return launch(self.hydra_context.config_loader, self.config, job_overrides,
-                      self.trial_fn)
+                      self.trial_fn, initial_job_idx)

@@ -13,15 +13,19 @@ defaults:
 
 experiment: ch2_qblock
 budgets:
-  thesis: {episodes: 5, turns: 100000, trials: 10}
-  quick: {episodes: 2, turns: 5000, trials: 2}
-store:
-  n: 10
-
-hydra:
-  sweeper:
-    params:
+  thesis:
+    episodes: 5
+    turns: 100000
+    trials: 10
+    grid:  # 2 x 20 = 40 points
       store: lattice,qblock
       env.n_baits: range(1,21)
-    quick_params:
+  quick:
+    episodes: 2
+    turns: 5000
+    trials: 2
+    grid:  # 2 x 5 = 10 points
+      store: lattice,qblock
       env.n_baits: 1,2,3,5,20
+store:
+  n: 10

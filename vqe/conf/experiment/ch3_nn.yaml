@@ -13,10 +13,36 @@
 # Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
 experiment: ch3_nn
 budgets:
-  thesis: {episodes: 1, turns: 1, trials: 3, queries: 1000, repeats: 5, time_budget: 1.0,
-           rss_trials: 1}
-  quick: {episodes: 1, turns: 1, trials: 1, queries: 200, repeats: 3, time_budget: 0.0,
-          rss_trials: 0}
+  thesis:
+    episodes: 1
+    turns: 1
+    trials: 3
+    queries: 1000
+    repeats: 5
+    time_budget: 1.0
+    rss_trials: 1
+    # the last key varies fastest: the methods of one site set and query kind are adjacent,
+    # so a worker reuses the site set and brute force's exact answers (vqe.nn.bench caches)
+    grid:
+      nn.arrangement: lattice,rotated,jittered,radius,uniform
+      nn.n_sites: 100,1000,10000,100000
+      nn.dims: 2,4,8,16,24,32,40
+      nn.query_kind: uniform,near
+      nn.method: brute,kdtree,grid,lsh,ann
+  quick:
+    episodes: 1
+    turns: 1
+    trials: 1
+    queries: 200
+    repeats: 3
+    time_budget: 0.0
+    rss_trials: 0
+    grid:
+      nn.arrangement: lattice,radius,uniform
+      nn.n_sites: 100,1000
+      nn.dims: 2,8
+      nn.query_kind: uniform
+      nn.method: brute,kdtree,grid,lsh,ann
 nn:
   queries: ${budgets.${budget.name}.queries}
   repeats: ${budgets.${budget.name}.repeats}
@@ -26,17 +52,3 @@ nn:
 hydra:
   launcher:
     trial_fn: vqe.nn.bench:run_trial  # one row per trial as a one-episode TrialResult
-  sweeper:
-    # the last key varies fastest: the methods of one site set and query kind are adjacent,
-    # so a worker reuses the site set and brute force's exact answers (vqe.nn.bench caches)
-    params:
-      nn.arrangement: lattice,rotated,jittered,radius,uniform
-      nn.n_sites: 100,1000,10000,100000
-      nn.dims: 2,4,8,16,24,32,40
-      nn.query_kind: uniform,near
-      nn.method: brute,kdtree,grid,lsh,ann
-    quick_params:
-      nn.arrangement: lattice,radius,uniform
-      nn.n_sites: 100,1000
-      nn.dims: 2,8
-      nn.query_kind: uniform

@@ -8,12 +8,12 @@ defaults:
 
 experiment: ch4_lattice
 budgets:
-  thesis: {episodes: 400, turns: 100000, trials: 10}
-  quick: {episodes: 20, turns: 50000, trials: 3}
+  thesis:
+    episodes: 400
+    turns: 100000
+    trials: 10
+    grid:
+      store.n: 10,15
+  quick: {episodes: 20, turns: 50000, trials: 3}  # on the thesis grid
 env:
   n_baits: 2
-
-hydra:
-  sweeper:
-    params:
-      store.n: 10,15

@@ -9,14 +9,17 @@ defaults:
 
 experiment: ch4_radius
 budgets:
-  thesis: {episodes: 400, turns: 100000, trials: 10}
-  quick: {episodes: 20, turns: 50000, trials: 3}
+  thesis:
+    episodes: 400
+    turns: 100000
+    trials: 10
+    grid:
+      store.radius: 0.03,0.04,0.044,0.045,0.05,0.053,0.06,0.07,0.075,0.08,0.085,0.09
+  quick:
+    episodes: 20
+    turns: 50000
+    trials: 3
+    grid:
+      store.radius: 0.03,0.045,0.06,0.09
 env:
   n_baits: 2
-
-hydra:
-  sweeper:
-    params:
-      store.radius: 0.03,0.04,0.044,0.045,0.05,0.053,0.06,0.07,0.075,0.08,0.085,0.09
-    quick_params:
-      store.radius: 0.03,0.045,0.06,0.09

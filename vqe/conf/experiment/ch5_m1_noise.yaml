@@ -7,11 +7,11 @@ defaults:
 
 experiment: ch5_m1_noise
 budgets:
-  thesis: {episodes: 20, turns: 100000, trials: 10}
-  quick: {episodes: 10, turns: 50000, trials: 3}
-
-hydra:
-  sweeper:
-    params:
+  thesis:
+    episodes: 20
+    turns: 100000
+    trials: 10
+    grid:
       store.n: 10,20
       store.noise: 0,0.01,0.02,0.03,0.04,0.05
+  quick: {episodes: 10, turns: 50000, trials: 3}  # on the thesis grid

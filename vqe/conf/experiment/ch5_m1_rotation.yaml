@@ -7,14 +7,17 @@ defaults:
 
 experiment: ch5_m1_rotation
 budgets:
-  thesis: {episodes: 20, turns: 100000, trials: 10}
-  quick: {episodes: 10, turns: 50000, trials: 3}
+  thesis:
+    episodes: 20
+    turns: 100000
+    trials: 10
+    grid:
+      store.angle: range(0,95,5)  # 0, 5, ..., 90
+  quick:
+    episodes: 10
+    turns: 50000
+    trials: 3
+    grid:
+      store.angle: range(0,105,15)  # 0, 15, ..., 90
 store:
   n: 20
-
-hydra:
-  sweeper:
-    params:
-      store.angle: range(0,95,5)  # 0, 5, ..., 90
-    quick_params:
-      store.angle: range(0,105,15)  # 0, 15, ..., 90

@@ -7,13 +7,13 @@ defaults:
 
 experiment: ch5_m2_noise
 budgets:
-  thesis: {episodes: 20, turns: 100000, trials: 10}
-  quick: {episodes: 10, turns: 50000, trials: 3}
-env:
-  n_actions: 4
-
-hydra:
-  sweeper:
-    params:
+  thesis:
+    episodes: 20
+    turns: 100000
+    trials: 10
+    grid:
       store.n: 10,20
       store.noise: 0,1,2,3,4,5
+  quick: {episodes: 10, turns: 50000, trials: 3}  # on the thesis grid
+env:
+  n_actions: 4

@@ -10,17 +10,21 @@ defaults:
 
 experiment: ch5_m2_rotation
 budgets:
-  thesis: {episodes: 20, turns: 100000, trials: 10}
-  quick: {episodes: 10, turns: 50000, trials: 3}
-
-hydra:
-  sweeper:
-    params:
+  thesis:
+    episodes: 20
+    turns: 100000
+    trials: 10
+    grid:  # 2 x 19 x 19 x 3 = 2166 points
       store.n: 10,20
       store.angle: range(0,95,5)
       env.action_angle: range(0,95,5)
       env.n_actions: 3,4,6
-    quick_params:
+  quick:
+    episodes: 10
+    turns: 50000
+    trials: 3
+    grid:  # 1 x 7 x 2 x 3 = 42 points
       store.n: 10
       store.angle: range(0,105,15)
       env.action_angle: 0,45
+      env.n_actions: 3,4,6

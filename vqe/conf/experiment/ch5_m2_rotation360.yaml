@@ -7,17 +7,20 @@ defaults:
 
 experiment: ch5_m2_rotation360
 budgets:
-  thesis: {episodes: 20, turns: 100000, trials: 10}
-  quick: {episodes: 10, turns: 50000, trials: 3}
+  thesis:
+    episodes: 20
+    turns: 100000
+    trials: 10
+    grid:
+      store.n: 10,20
+      store.angle: range(0,365,5)  # 0, 5, ..., 360
+  quick:
+    episodes: 10
+    turns: 50000
+    trials: 3
+    grid:
+      store.n: 10
+      store.angle: range(0,375,15)  # 0, 15, ..., 360
 env:
   n_actions: 4
   action_angle: 45.0
-
-hydra:
-  sweeper:
-    params:
-      store.n: 10,20
-      store.angle: range(0,365,5)  # 0, 5, ..., 360
-    quick_params:
-      store.n: 10
-      store.angle: range(0,375,15)  # 0, 15, ..., 360

@@ -7,15 +7,15 @@ defaults:
 
 experiment: ch6_m1_addition
 budgets:
-  thesis: {episodes: 100, turns: 100000, trials: 10}
-  quick: {episodes: 3, turns: 20000, trials: 2}
+  thesis:
+    episodes: 100
+    turns: 100000
+    trials: 10
+    grid:
+      env.moving: false,true
+      store: addition,lattice
+  quick: {episodes: 3, turns: 20000, trials: 2}  # on the thesis grid
 store:
   n: 13  # the compared lattice (store=lattice); the addition method stops at 13 x 13 = 169
   adapt:
     target: 169
-
-hydra:
-  sweeper:
-    params:
-      env.moving: false,true
-      store: addition,lattice

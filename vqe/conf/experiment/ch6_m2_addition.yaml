@@ -8,16 +8,16 @@ defaults:
 
 experiment: ch6_m2_addition
 budgets:
-  thesis: {episodes: 50, turns: 200000, trials: 10}
-  quick: {episodes: 3, turns: 50000, trials: 2}  # the first stage needs ~1000 rewards
+  thesis:
+    episodes: 50
+    turns: 200000
+    trials: 10
+    grid:
+      env.n_actions: 3,4,6,7
+      store: addition,lattice
+  quick: {episodes: 3, turns: 50000, trials: 2}  # thesis grid; the first stage needs ~1000 rewards
 store:
   n: 14  # the compared lattice (store=lattice); the addition method stops at 14 x 14 = 196
   adapt:
     target: 196
     ratio_by_actions: {"3": 0.5, "4": 0.5, "6": 1.0, "7": 0.8}
-
-hydra:
-  sweeper:
-    params:
-      env.n_actions: 3,4,6,7
-      store: addition,lattice

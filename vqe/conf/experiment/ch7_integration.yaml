@@ -8,8 +8,13 @@ defaults:
 
 experiment: ch7_integration
 budgets:
-  thesis: {episodes: 160, turns: 100000, trials: 10}
-  quick: {episodes: 3, turns: 30000, trials: 2}
+  thesis:
+    episodes: 160
+    turns: 100000
+    trials: 10
+    grid:
+      store: lattice,addition,integration
+  quick: {episodes: 3, turns: 30000, trials: 2}  # on the thesis grid
 env:
   random_step: true
   step_min: 2.0
@@ -18,8 +23,3 @@ store:
   n: 13  # the compared lattice (store=lattice)
   adapt:
     target: 169  # store=addition stops at 13 x 13; store=integration adds to 300 first
-
-hydra:
-  sweeper:
-    params:
-      store: lattice,addition,integration

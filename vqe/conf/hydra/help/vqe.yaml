@@ -3,10 +3,12 @@ app_name: vqe
 header: |
   vqe: Q-learning with Voronoi Q-value Elements (a reproduction of the VQE thesis).
 
-  One configuration, all its trials:   python -m vqe store=vqe store.n=20 trials=3
-  A thesis experiment's sweep:          python -m vqe -m +experiment=ch5_m2_rotation
-  ... at the reduced budget and grid:  python -m vqe -m +experiment=ch5_m2_rotation budget=quick
-  ... narrowed / extended:             python -m vqe -m +experiment=ch5_m2_noise store.n=10,20
+  (`vqe` and `python -m vqe` are the same command; tab completion: eval "$(vqe -sc install=bash)")
+  One configuration, all its trials:   vqe store=vqe store.n=20 trials=3
+  A thesis experiment's sweep:          vqe -m experiment=ch5_m2_rotation
+  ... at the reduced budget and grid:  vqe -m experiment=ch5_m2_rotation budget=quick
+  ... narrowed / extended:             vqe -m experiment=ch5_m2_noise store.n=10,20
+  ... with another Hydra sweeper:      ... hydra/sweeper=optuna (docs/sweeps.md)
   ... on a Dask cluster:               ... launcher.backend=dask launcher.address=tcp://HOST:8786
   Records: <results_dir>/runs (Parquet), snapshots/, mlflow.db (make ui).
   Exit status: 0 ok; 1 some trials failed (recorded); 2 configuration error (nothing written);
@@ -14,7 +16,8 @@ header: |
     or tracking server answering, MLflow store unusable: python -m vqe.records.rebuild DIR);
     130 Ctrl-C, 143 SIGTERM (finished trials kept: run the same command to resume).
 footer: |
-  Experiments (+experiment=<id>): conf/experiment/. Use --hydra-help for Hydra's own flags.
+  Experiments (experiment=<id>, or +experiment=<id>): conf/experiment/ (vqe/conf/ when
+  installed). Use --hydra-help for Hydra's own flags.
 template: |
   ${hydra.help.header}
   == Configuration groups ==
