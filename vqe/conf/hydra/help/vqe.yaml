@@ -3,7 +3,7 @@ app_name: vqe
 header: |
   vqe: Q-learning with Voronoi Q-value Elements (a reproduction of the VQE thesis).
 
-  (`vqe` and `python -m vqe` are the same command; tab completion: eval "$(vqe -sc install=bash)")
+  (`vqe` and `python -m vqe` are the same command; tab completion: eval "$$(vqe -sc install=bash)")
   One configuration, all its trials:   vqe store=vqe store.n=20 trials=3
   A thesis experiment's sweep:          vqe -m experiment=ch5_m2_rotation
   ... at the reduced budget and grid:  vqe -m experiment=ch5_m2_rotation budget=quick
