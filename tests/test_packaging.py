@@ -100,7 +100,7 @@ def test_the_installed_wheel_is_a_working_tool_outside_the_checkout(tmp_path):
     results = tmp_path / "results"
     run(bin_dir / "vqe", "-m", "store.n=3,4", "budget.episodes=1", "budget.turns=200",
         "trials=1", f"results_dir={results}", "launcher.backend=serial", cwd=away, env=env)
-    points = sorted(results.glob("runs/experiment=adhoc/*.parquet"))
+    points = sorted(results.glob("runs/adhoc/*.parquet"))
     assert len(points) == 2 and (results / "mlflow.db").is_file()
     assert len(list((results / "hydra" / "multirun").glob("*/[01]/.hydra/config.yaml"))) == 2
     run(py, "-m", "vqe.pipelines", "report", "--results", results, cwd=away, env=env)

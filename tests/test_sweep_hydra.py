@@ -56,7 +56,7 @@ def run(tmp_path, monkeypatch, *args) -> int:
 
 
 def point_files(results: Path) -> dict[str, bytes]:
-    return {f.name: f.read_bytes() for f in sorted(results.glob("runs/experiment=*/*.parquet"))}
+    return {f.name: f.read_bytes() for f in sorted(results.glob("runs/*/*.parquet"))}
 
 
 def sweep_dirs(results: Path) -> list[Path]:
@@ -101,7 +101,7 @@ def mlflow_run_keys(results: Path) -> set[str]:
 def objectives(results: Path) -> dict[float, float]:
     """``{learner.alpha: mean reward per episode}`` of every point, from its records."""
     out = {}
-    for f in sorted(results.glob("runs/experiment=ch5_m2_noise/*.parquet")):
+    for f in sorted(results.glob("runs/ch5_m2_noise/*.parquet")):
         t = pq.read_table(f)
         out[t.column("learner.alpha")[0].as_py()] = pc.mean(t.column("rewards")).as_py()
     return out
