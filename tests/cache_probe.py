@@ -38,7 +38,7 @@ def _cfg(world: str, store: str, n_actions: int = 3, n_baits: int = 1, turns: in
 _M2_ADD = {"target": 40, "stv_batch": 400, "chunk": 700}
 _M1_ADD = {"target": 60, "stv_batch": 300}
 
-# (case id, config): together they run every loop of vqe.kernels.turns.kernel_shapes(), each
+# (case id, config): together they run every loop of vqe.kernels.turns.LOOPS, each
 # specialised loop and each general one, and run_site_turns's four branches (adaptive cases).
 CASES: tuple[tuple[str, RunConfig], ...] = (
     ("m2_lattice_4", _cfg("model2", "lattice", 4, n=6)),

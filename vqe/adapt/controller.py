@@ -222,7 +222,7 @@ class AdditionController:
         return scope == "final", use_filter, self.grouping == "blocks" and self.stage > 0
 
     def resume(self, reason: int, sites, q, origin, stage, turn: int) -> SiteSet | None:
-        """After ``vqe.adapt.drive.drive`` stopped at a chunk end for a grouping (R_GROUP):
+        """After ``vqe.adapt.fast.drive`` stopped at a chunk end for a grouping (R_GROUP):
         what :meth:`observe` does after the chunk's STVs are in the pipe."""
         return self._groupings(np.ascontiguousarray(sites, np.float64), q, origin, stage,
                                turn, self.pipe_mode()[2])
@@ -374,7 +374,7 @@ class IntegrationController:
         return self._after(new, sites, q, origin, stage, turn)
 
     def resume(self, reason: int, sites, q, origin, stage, turn: int) -> SiteSet | None:
-        """After ``vqe.adapt.drive.drive`` stopped at a chunk end (the tracker updated, the
+        """After ``vqe.adapt.fast.drive`` stopped at a chunk end (the tracker updated, the
         chunk's STVs in the pipe): a grouping (R_GROUP) or a merge round (R_MERGE) is due."""
         new = None
         if reason == R_GROUP:

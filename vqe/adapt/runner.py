@@ -61,7 +61,7 @@ class AdaptiveRun:
         self.ctrl = AdditionController(a, n_actions, w.obs_low, w.obs_high, grouping, fresh_q,
                                        rng, fast)
         self.addition = self.ctrl
-        # fast: the compiled chunk loop (vqe.adapt.drive), else run_episode_reference
+        # fast: the compiled chunk loop (vqe.adapt.fast.drive), else run_episode_reference
         self.fast = self.addition.fast
         self.integration = cfg.store.name == "integration"
         if self.integration:

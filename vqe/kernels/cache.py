@@ -48,7 +48,8 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent  # the vqe package
 
 
 def _module_file(root: Path, module: str) -> Path | None:
-    """The file of ``module`` (``vqe.a.b``) under ``root`` (the ``vqe`` directory), if any."""
+    """The file of ``module`` (a dotted name, ``vqe.kernels.turns``) under ``root`` (the ``vqe``
+    directory), if any."""
     parts = module.split(".")[1:]
     for candidate in (root.joinpath(*parts).with_suffix(".py") if parts else None,
                       root.joinpath(*parts, "__init__.py")):

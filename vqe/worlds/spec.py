@@ -2,8 +2,9 @@
 
 ``make_world(env_cfg, rng)`` turns an EnvConfig (and, for the bait world, the trial's setup
 generator, which places the baits) into the arrays the loops read: see the parameter layouts in
-``vqe.kernels.loops``. Observation boxes: Model II [-arena, arena]^2 (arena units); Model I and
-the bait world [0, 1]^(2k) (normalised distance and angle per bait, docs/model.md §3.2).
+``vqe.kernels.turns`` (``wp``). Observation boxes: Model II [-arena, arena]^2 (arena units);
+Model I and the bait world [0, 1]^(2k) (normalised distance and angle per bait, docs/model.md
+§3.2).
 """
 
 from __future__ import annotations

@@ -1,3 +1,3 @@
-# Range checks (vqe.config.validate) before Hydra creates any folder or file.
+# Range checks (vqe.validation.validate) before Hydra creates any folder or file.
 validate:
   _target_: vqe.app.ValidateCallback
