@@ -1,4 +1,4 @@
-"""The compiled passes (vqe.adapt.fast) against their numpy / Python twins: same bytes."""
+"""The compiled passes (vqe.adapt.compiled) against their numpy / Python twins: same bytes."""
 
 import dataclasses
 
@@ -8,9 +8,10 @@ import pytest
 import vqe.adapt.lbg as lbg_module
 import vqe.adapt.runner as adapt_runner
 from vqe.adapt.blocks import BlockVotes, min_pairwise_distance, stv_points
+from vqe.adapt.compiled import MAX_DIM
+from vqe.adapt.compiled.lbg_passes import assign as fast_assign
+from vqe.adapt.compiled.stv_pipe import StvPipe
 from vqe.adapt.controller import AdditionController
-from vqe.adapt.fast import MAX_DIM, StvPipe
-from vqe.adapt.fast import assign as fast_assign
 from vqe.adapt.integrate import greedy_at, greedy_at_reference
 from vqe.adapt.lbg import group_error, lbg, nearest
 from vqe.adapt.stv import StvExtractor
@@ -268,7 +269,7 @@ def test_min_distance_select_twins():
 
 
 def test_nearest_after_merge_equals_nearest_sites():
-    from vqe.adapt.fast import nearest_after_merge, nearest_sites
+    from vqe.adapt.compiled.merge_scans import nearest_after_merge, nearest_sites
     from vqe.adapt.integrate import apply_merges
     from vqe.adapt.siteset import SiteSet
 
@@ -342,7 +343,7 @@ def test_block_grouping_equals_candidates_select_and_clears():
     votes and returns the centroids of the sequence of BlockVotes / min_distance_select calls
     it replaces in AdditionController._group."""
     from vqe.adapt.blocks import min_distance_select
-    from vqe.adapt.fast import block_grouping
+    from vqe.adapt.compiled.block_votes import block_grouping
 
     rng = np.random.default_rng(8)
     chosen_some = chosen_none = 0
@@ -377,7 +378,7 @@ def test_block_grouping_equals_candidates_select_and_clears():
 def test_vote_lists_groups_whose_batch_sums_cancel_to_zero():
     """A group whose batch sums come back to (0, 0) within a batch is listed again: its sums
     still join the group's at the batch's end, as BlockVotes.add's."""
-    from vqe.adapt import fast
+    from vqe.adapt.compiled import stv_pipe
 
     batch = 6
     pts = np.array([[1.0, 2.0], [-1.0, -2.0], [3.0, 1.0], [0.5, 0.5], [-0.5, -0.5],
@@ -390,26 +391,26 @@ def test_vote_lists_groups_whose_batch_sums_cancel_to_zero():
     pipe.set_mode(False, False, True)
     for lo in range(0, len(pts), 4):  # calls end mid-batch: the list carries over
         k = min(4, len(pts) - lo)
-        q = int(pipe.state[fast.S_QUEUED])
+        q = int(pipe.state[stv_pipe.S_QUEUED])
         pipe.pts[q:q + k], pipe.act[q:q + k] = pts[lo:lo + k], act[lo:lo + k]
-        pipe.state[fast.S_QUEUED] = q + k
+        pipe.state[stv_pipe.S_QUEUED] = q + k
         blow, bhigh, count, sums, crossed = pipe._varrays
-        fast._vote(pipe.pts, pipe.act, pipe.grp, pipe.state, pipe.mode, blow, bhigh, count,
-                   sums, crossed, pipe._tmp, pipe._recip)
+        stv_pipe._vote(pipe.pts, pipe.act, pipe.grp, pipe.state, pipe.mode, blow, bhigh, count,
+                       sums, crossed, pipe._tmp, pipe._recip)
     for b0 in range(0, len(pts), batch):
         ref.add_reference(pts[b0:b0 + batch], act[b0:b0 + batch])
     assert np.array_equal(votes.sums, ref.sums) and np.array_equal(votes.count, ref.count)
-    assert not np.any(pipe._tmp) and int(pipe.state[fast.S_TOUCHED]) == 0
+    assert not np.any(pipe._tmp) and int(pipe.state[stv_pipe.S_TOUCHED]) == 0
 
 
 def test_small_pipe_buffers_give_the_same_trial(monkeypatch):
     """StvPipe starting with tiny buffers (drive returns R_ROOM for each doubling) runs the
     same trial as with the default room."""
-    from vqe.adapt import fast
+    from vqe.adapt.compiled import stv_pipe
 
     cfg = _cfg("model2", "addition", 3, 30000, target=40, stv_batch=400, chunk=700)
     want = run_trial(cfg, 0)
-    monkeypatch.setattr(fast, "PIPE_ROOM", 8)
+    monkeypatch.setattr(stv_pipe, "PIPE_ROOM", 8)
     got = run_trial(cfg, 0)
     assert got.equals(want)
     for k, v in want.extra.items():

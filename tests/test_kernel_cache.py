@@ -190,12 +190,15 @@ def test_the_cache_directory_follows_every_compiled_source(tmp_path):
     uses_numba = {p.relative_to(root).as_posix() for p in root.rglob("*.py")
                   if "from numba" in p.read_text() or "import numba" in p.read_text()}
     assert uses_numba <= sources
-    # the modules whose values compiled code reads are in: the chunk loop's and the turn
-    # loop's helpers, the store builders, the STV code
-    assert {"adapt/fast.py", "adapt/stv.py", "kernels/index.py", "kernels/polar.py",
-            "kernels/turns.py", "stores/index.py"} <= sources
+    # the modules whose values compiled code reads are in: the adaptive methods' compiled
+    # passes (one module per concept) and chunk loop, the turn loop's helpers, the store
+    # builders, the STV code
+    compiled = {f"adapt/compiled/{m}.py" for m in ("stv_pipe", "block_votes", "lbg_passes",
+                                                    "merge_scans", "chunk_loop")}
+    assert compiled | {"adapt/stv.py", "kernels/index.py", "kernels/polar.py",
+                       "kernels/turns.py", "stores/index.py"} <= sources
     digest = cache.source_digest(root)
-    for module in ("adapt/stv.py", "adapt/fast.py", "kernels/polar.py", "stores/index.py"):
+    for module in ("adapt/stv.py", *sorted(compiled), "kernels/polar.py", "stores/index.py"):
         _edit(root / module)
         changed = cache.source_digest(root)
         assert changed != digest, module

@@ -19,7 +19,8 @@ import numpy as np
 
 from vqe.config import STV_POINTS
 
-from .fast import MAX_DIM, block_candidates, min_pair_sq, select_far, votes_add
+from .compiled import MAX_DIM
+from .compiled.block_votes import block_candidates, min_pair_sq, select_far, votes_add
 from .stv import Stvs
 
 
@@ -81,7 +82,8 @@ class BlockVotes:
         self.sums = np.zeros((groups, dim))
         self.crossed = np.full(groups, -1, np.int64)  # serial of the vote that crossed
         self.serial = 0
-        # fast: one compiled pass (vqe.adapt.fast.votes_add), else add_reference (same bytes)
+        # fast: one compiled pass (vqe.adapt.compiled.block_votes.votes_add), else
+        # add_reference (same bytes)
         self.fast = dim <= MAX_DIM if fast is None else bool(fast)
         self._tmp = np.zeros((groups, dim)) if self.fast else None
 
@@ -119,7 +121,7 @@ class BlockVotes:
         """Groups over the threshold, first crossing first.
 
         Returns (centroids (C, D), groups (C,) int64 flat group ids, action (C,) int64).
-        fast: one compiled pass (vqe.adapt.fast.block_candidates), else
+        fast: one compiled pass (vqe.adapt.compiled.block_votes.block_candidates), else
         :meth:`candidates_reference` (the same arrays).
         """
         if self.fast:
@@ -144,7 +146,8 @@ class BlockVotes:
 
 def min_pairwise_distance(sites: np.ndarray, fast: bool | None = None) -> float:
     """Smallest Euclidean distance between two distinct sites (inf for fewer than two).
-    fast: a compiled scan (vqe.adapt.fast.min_pair_sq; default for D <= 7), else numpy."""
+    fast: a compiled scan (vqe.adapt.compiled.block_votes.min_pair_sq; default for D <= 7),
+    else numpy."""
     sites = np.asarray(sites, np.float64)
     if sites.ndim == 2 and (sites.shape[1] <= MAX_DIM if fast is None else fast):
         return float(np.sqrt(min_pair_sq(np.ascontiguousarray(sites)))) if len(sites) > 1 \
@@ -165,7 +168,7 @@ def min_distance_select(candidates: np.ndarray, existing: np.ndarray, ratio: flo
     than two exist); a candidate is accepted when it is at least that far from every existing
     VQE and every candidate accepted before it, until ``limit`` are accepted. ``dmin`` may be
     passed when the caller already knows ``min_pairwise_distance(existing)``.
-    fast: a compiled scan (vqe.adapt.fast.select_far; for D <= 7 unless False), else
+    fast: a compiled scan (vqe.adapt.compiled.block_votes.select_far; for D <= 7 unless False), else
     :func:`min_distance_select_reference` -- the same indices.
     """
     candidates = np.asarray(candidates, np.float64)

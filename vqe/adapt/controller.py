@@ -6,8 +6,8 @@ in force during it (views are fine: nothing is kept or written), and the turn co
 chunk's end. ``observe`` returns None (keep the store) or a :class:`SiteSet` to swap in before
 the next chunk. All adaptation work happens at grouping / merge times; the per-chunk work is
 the STV extraction (plus an argmax over the Q rows for integration): compiled by default
-(``vqe.adapt.fast.StvPipe``; the runner's compiled loop then calls ``resume`` only when a
-grouping or a merge round is due), the numpy twins with ``fast=False``.
+(``vqe.adapt.compiled.stv_pipe.StvPipe``; the runner's compiled loop then calls ``resume``
+only when a grouping or a merge round is due), the numpy twins with ``fast=False``.
 
 Addition (docs/model.md §6, thesis 6.2-6.4), stage by stage:
 
@@ -42,14 +42,11 @@ from .blocks import (
     min_pairwise_distance,
     stv_points,
 )
-from .fast import (
-    MAX_DIM,
-    R_GROUP,
-    StvPipe,
-    block_grouping,
-    nearest_after_merge,
-    nearest_sites,
-)
+from .compiled import MAX_DIM
+from .compiled.block_votes import block_grouping
+from .compiled.chunk_loop import R_GROUP
+from .compiled.merge_scans import nearest_after_merge, nearest_sites
+from .compiled.stv_pipe import StvPipe
 from .integrate import (
     GreedyTracker,
     apply_merges,
@@ -116,8 +113,8 @@ class AdditionController:
         self.fresh_q, self.rng = fresh_q, rng
         self.reference = ReferenceLabels(adapt.temp_n, self.low, self.high)
         dim = self.low.shape[0]
-        # fast: the compiled STV pipeline (vqe.adapt.fast.StvPipe) instead of its numpy twin,
-        # StvExtractor + accept + stv_points (same STVs, same order, same bytes)
+        # fast: the compiled STV pipeline (vqe.adapt.compiled.stv_pipe.StvPipe) instead of its
+        # numpy twin, StvExtractor + accept + stv_points (same STVs, same order, same bytes)
         self.fast = dim <= MAX_DIM if fast is None else bool(fast)
         self.extractor = StvExtractor(dim, "path")  # final runs are flagged
         # block counting only: blocks^D x actions groups (LBG has no use for them, and in the
@@ -222,8 +219,8 @@ class AdditionController:
         return scope == "final", use_filter, self.grouping == "blocks" and self.stage > 0
 
     def resume(self, reason: int, sites, q, origin, stage, turn: int) -> SiteSet | None:
-        """After ``vqe.adapt.fast.drive`` stopped at a chunk end for a grouping (R_GROUP):
-        what :meth:`observe` does after the chunk's STVs are in the pipe."""
+        """After ``vqe.adapt.compiled.chunk_loop.drive`` stopped at a chunk end for a grouping
+        (R_GROUP): what :meth:`observe` does after the chunk's STVs are in the pipe."""
         return self._groupings(np.ascontiguousarray(sites, np.float64), q, origin, stage,
                                turn, self.pipe_mode()[2])
 
@@ -344,7 +341,8 @@ class IntegrationController:
     def _over_integration(self, cur: SiteSet, new: SiteSet) -> float:
         """``over_integration(cur, new, self.probe)``, the probe's nearest rows kept from the
         last round (the set changes only by merges once addition has stopped) and followed
-        through the merges (``vqe.adapt.fast.nearest_after_merge``) when they are few."""
+        through the merges (``vqe.adapt.compiled.merge_scans.nearest_after_merge``) when they
+        are few."""
         if self.probe.shape[1] > MAX_DIM or not self.add.fast:
             return over_integration(cur, new, self.probe)
         last = self._probe_near
@@ -374,8 +372,9 @@ class IntegrationController:
         return self._after(new, sites, q, origin, stage, turn)
 
     def resume(self, reason: int, sites, q, origin, stage, turn: int) -> SiteSet | None:
-        """After ``vqe.adapt.fast.drive`` stopped at a chunk end (the tracker updated, the
-        chunk's STVs in the pipe): a grouping (R_GROUP) or a merge round (R_MERGE) is due."""
+        """After ``vqe.adapt.compiled.chunk_loop.drive`` stopped at a chunk end (the tracker
+        updated, the chunk's STVs in the pipe): a grouping (R_GROUP) or a merge round (R_MERGE)
+        is due."""
         new = None
         if reason == R_GROUP:
             new = self.add.resume(reason, sites, q, origin, stage, turn)

@@ -24,7 +24,8 @@ from scipy.spatial import Delaunay, QhullError
 
 from vqe.result import ORIGIN_ADDED, ORIGIN_MERGED
 
-from .fast import MAX_DIM, nearest_sites
+from .compiled import MAX_DIM
+from .compiled.merge_scans import nearest_sites
 from .siteset import SiteSet
 
 
@@ -139,7 +140,8 @@ def apply_merges(current: SiteSet, pairs: np.ndarray, stage: int) -> SiteSet:
 
 def greedy_at(points: np.ndarray, sites: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(P,) greedy action of the nearest site of each point (exact; ties -> lowest index).
-    A compiled scan (vqe.adapt.fast.nearest_sites) for D <= 7, else the numpy twin."""
+    A compiled scan (vqe.adapt.compiled.merge_scans.nearest_sites) for D <= 7, else the numpy
+    twin."""
     points = np.ascontiguousarray(points, np.float64)
     sites = np.ascontiguousarray(sites, np.float64)
     if points.shape[1] > MAX_DIM:

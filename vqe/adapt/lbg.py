@@ -18,10 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fast import MAX_DIM, split_bounds
-from .fast import assign as fast_assign
-from .fast import grow as fast_grow
-from .fast import refine as fast_refine
+from .compiled import MAX_DIM
+from .compiled.lbg_passes import assign as fast_assign
+from .compiled.lbg_passes import grow as fast_grow
+from .compiled.lbg_passes import refine as fast_refine
+from .compiled.lbg_passes import split_bounds
 
 
 @dataclass
@@ -104,10 +105,10 @@ GROW_BLOCK = 32  # random directions drawn ahead at first (then twice as many ea
 
 
 def _grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng, bounds):
-    """lbg's growth loop compiled (``vqe.adapt.fast.grow``), its random directions drawn ahead
-    in blocks: the generator's state is then set back and advanced by the rows used, so the
-    stream is the Python loop's (``standard_normal((m, D))`` draws what m calls of
-    ``standard_normal(D)`` do). Returns what :func:`_grow_reference` does."""
+    """lbg's growth loop compiled (``vqe.adapt.compiled.lbg_passes.grow``), its random
+    directions drawn ahead in blocks: the generator's state is then set back and advanced by
+    the rows used, so the stream is the Python loop's (``standard_normal((m, D))`` draws what m
+    calls of ``standard_normal(D)`` do). Returns what :func:`_grow_reference` does."""
     dim = points.shape[1]
     state = rng.bit_generator.state
     normals = np.zeros((0, dim))
@@ -172,8 +173,8 @@ def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: flo
     per refine; step: fraction of the way to the centroid a QV moves per iteration, (0, 1]
     (1 = classical LBG / Lloyd); spread: split while the worst group's RMS radius exceeds this
     (observation units, >= 0); k_init: QVs placed at random input vectors to start (1..k_max);
-    fast: compiled assign / refine passes (vqe.adapt.fast; default when D <= 7), else their
-    numpy twins -- the same bytes either way.
+    fast: compiled assign / refine passes (vqe.adapt.compiled.lbg_passes; default when D <= 7),
+    else their numpy twins -- the same bytes either way.
     """
     points = np.ascontiguousarray(points, np.float64)
     fast = points.ndim == 2 and points.shape[1] <= MAX_DIM if fast is None else bool(fast)

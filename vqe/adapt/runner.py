@@ -6,9 +6,10 @@ per-episode extras. Each chunk of ``store.adapt.chunk`` turns is run with a trac
 controller reads it and may return a new site set, which is built into a fixed VQE store and
 swapped in (``TrialRunner.replace_store``) before the next chunk. Visit counts follow their rows.
 
-Two implementations give the same bytes: the compiled chunk loop (``vqe.adapt.fast.drive``,
-the default: the kernel, the STV pipe and the integration tracker back to back, Python entered
-only when a grouping or a merge round is due, via the controllers' ``resume``) and
+Two implementations give the same bytes: the compiled chunk loop
+(``vqe.adapt.compiled.chunk_loop.drive``, the default: the kernel, the STV pipe and the
+integration tracker back to back, Python entered only when a grouping or a merge round is due,
+via the controllers' ``resume``) and
 :meth:`AdaptiveRun.run_episode_reference` (a Python loop calling ``observe`` after each chunk;
 ``make_controller(runner, fast=False)``). Once no chunk can change the site set any more
 (``finished``), the rest of an episode is one untraced kernel call.
@@ -29,8 +30,8 @@ from vqe.seeding import stream_seed
 from vqe.stores import n_states, sites_store
 from vqe.worlds.spec import BUGPOS
 
+from .compiled.chunk_loop import R_ROOM, R_TURNS, drive, empty_tracker
 from .controller import AdditionController, IntegrationController
-from .fast import R_ROOM, R_TURNS, drive, empty_tracker
 from .siteset import SiteSet
 
 STREAM_ADAPT = 2  # spawn key of the adaptation stream (vqe.seeding uses 0 and 1)
@@ -61,7 +62,8 @@ class AdaptiveRun:
         self.ctrl = AdditionController(a, n_actions, w.obs_low, w.obs_high, grouping, fresh_q,
                                        rng, fast)
         self.addition = self.ctrl
-        # fast: the compiled chunk loop (vqe.adapt.fast.drive), else run_episode_reference
+        # fast: the compiled chunk loop (vqe.adapt.compiled.chunk_loop.drive), else
+        # run_episode_reference
         self.fast = self.addition.fast
         self.integration = cfg.store.name == "integration"
         if self.integration:

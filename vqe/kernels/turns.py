@@ -18,9 +18,9 @@ in local scalars during the call. Each such specialisation is its own function t
 its own name (``loop_name``): numba names a compiled function's machine-code symbol after its
 qualified name and a per-process compile counter, so closures of one factory that shared a
 name could share a symbol across processes, and a cached caller (``run_site_turns``, inlined
-into ``vqe.adapt.fast.drive``) linked to one of them could run another (docs/design.md,
-"Compiled code and its cache"). Every loop checks on entry that it is called for the world,
-store kind, dimensions and actions it was compiled for.
+into ``vqe.adapt.compiled.chunk_loop.drive``) linked to one of them could run another
+(docs/design.md, "Compiled code and its cache"). Every loop checks on entry that it is called
+for the world, store kind, dimensions and actions it was compiled for.
 
 Every step of a turn is written out in the loop: numba wraps a function call, even an
 ``inline="always"`` one, in reference-count updates of each array it is handed (atomic, ~5 ns
@@ -588,8 +588,8 @@ def kernel(world: int, kind: int, dim: int = 0, n_actions: int = 0):
 @njit(cache=True)
 def run_site_turns(n, world, wp, geo, lp, policy, kind, *arrays):
     """The turn loop of a fixed VQE set (KIND_SITES) in either world, for compiled callers
-    (``vqe.adapt.fast``, whose stores are VQE sets between changes); same arguments as the
-    ``kernel`` loops. Compiles the four loops it dispatches to."""
+    (``vqe.adapt.compiled.chunk_loop``, whose stores are VQE sets between changes); same
+    arguments as the ``kernel`` loops. Compiles the four loops it dispatches to."""
     n_actions = arrays[1].shape[1]  # q
     if world == WORLD_BUGPOS:
         if n_actions == 4:

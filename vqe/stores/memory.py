@@ -81,8 +81,8 @@ def sites_bytes(count: int, dim: int, n_actions: int) -> int:
 
 def votes_bytes(blocks: int, dim: int, n_actions: int) -> int:
     """Bytes of block counting's votes (``vqe.adapt.blocks.BlockVotes`` and the compiled
-    pipe's scratch, ``vqe.adapt.fast.StvPipe``): blocks^D x A groups, each with a count, a
-    serial (int64) and three D-vectors of float64 (sums and two scratch rows)."""
+    pipe's scratch, ``vqe.adapt.compiled.stv_pipe.StvPipe``): blocks^D x A groups, each with a
+    count, a serial (int64) and three D-vectors of float64 (sums and two scratch rows)."""
     groups = int(blocks) ** int(dim) * int(n_actions)
     return groups * (8 + 8 + 3 * 8 * int(dim))
 

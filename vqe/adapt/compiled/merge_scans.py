@@ -1,0 +1,84 @@
+"""Nearest-site scans of the integration method's merges (thesis chapter 7, docs/model.md
+§6.8), compiled.
+
+:func:`nearest_sites` is the argmin of ``integrate.greedy_at_reference`` (vqe.adapt.integrate);
+:func:`nearest_after_merge` gives the same answers after a round of merges, searching only
+what the merges can have changed. Exactness: vqe.adapt.compiled.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def nearest_sites(points, sites):
+    """(P,) index of the nearest site of each point (exact; ties -> lowest index).
+
+    Sites are swept in order of their first coordinate outward from the point's, until the
+    first coordinate's squared gap alone (the first term of every distance sum) exceeds the
+    best distance so far: a site beyond cannot be nearer, nor tie."""
+    n, dim = points.shape
+    m = sites.shape[0]
+    out = np.zeros(n, np.int64)
+    if m == 0:
+        return out
+    order = np.argsort(sites[:, 0], kind="mergesort")
+    xs = sites[order, 0]
+    for i in range(n):
+        x0 = points[i, 0]
+        best = np.inf
+        bi = m
+        start = np.searchsorted(xs, x0)
+        for side in range(2):
+            r = start if side == 0 else start - 1
+            while 0 <= r < m:
+                j = order[r]
+                diff = x0 - sites[j, 0]
+                s = diff * diff
+                if s > best:
+                    break
+                for d in range(1, dim):
+                    diff = points[i, d] - sites[j, d]
+                    s += diff * diff
+                if s < best or (s == best and j < bi):
+                    best = s
+                    bi = j
+                r = r + 1 if side == 0 else r - 1
+        out[i] = bi
+    return out
+
+
+@njit(cache=True)
+def nearest_after_merge(points, near, old_to_new, sites, n_rest):
+    """:func:`nearest_sites` of ``points`` in a site set made by merges (``apply_merges``): the
+    rows kept from the previous set, in their order, then the merged ones from ``n_rest`` on.
+    near: each point's nearest row in the previous set; old_to_new: its row now (-1: merged
+    away). A point whose nearest row was kept has it as its nearest kept row (ties: still the
+    lowest), so only the merged rows can be nearer (strictly: they come after); any other
+    point is searched in full. Ties -> lowest index, as nearest_sites."""
+    n, dim = points.shape
+    m = sites.shape[0]
+    out = np.empty(n, np.int64)
+    for i in range(n):
+        j = old_to_new[near[i]]
+        lo = n_rest
+        if j < 0:
+            lo = 0
+            best = np.inf
+        else:
+            best = 0.0
+            for d in range(dim):
+                diff = points[i, d] - sites[j, d]
+                best += diff * diff
+        for r in range(lo, m):
+            s = 0.0
+            for d in range(dim):
+                diff = points[i, d] - sites[r, d]
+                s += diff * diff
+            if s < best:
+                best = s
+                j = r
+        out[i] = j
+    return out
