@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from vqe.nn.grid import GridIndex
 from vqe.stores.arrangements import jitter_sites, lattice_sites, rotate_sites
-from vqe.stores.index import GridIndex, brute_nearest
+from vqe.stores.index import brute_nearest
 
 LO, HI = np.full(2, -100.0), np.full(2, 100.0)
 

@@ -2,7 +2,7 @@
 
 ``make_method(name, **params).build(sites).query(points) -> (M,) int64``; see
 :class:`vqe.nn.base.NearestSite`. Methods: ``brute`` (exact reference), ``kdtree`` (scipy's
-cKDTree, exact), ``grid`` (the project's own bucket grid from ``vqe.stores.index``, exact) and
+cKDTree, exact), ``grid`` (the project's own bucket grid, ``vqe.nn.grid.GridIndex``, exact) and
 ``lsh`` (E2LSH, approximate), ``ann`` ((1 + eps)-approximate k-d tree search).
 :mod:`vqe.nn.bench` measures them on :mod:`vqe.nn.sites`.
 """

@@ -184,7 +184,7 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
 
             if not available():
                 return frame([_row(nn, ts, trial, status="unavailable",
-                                   message="vqe.stores.index.GridIndex not importable")])
+                                   message="the grid index (vqe.nn.grid) not importable")])
         make_method(nn.method, **params).build(sites[:8]).query(queries[:2])  # warm-up (JIT)
         build_s, method, _ = _median_time(
             lambda: make_method(nn.method, **params).build(sites), nn.repeats, nn.time_budget)

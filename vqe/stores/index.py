@@ -3,7 +3,9 @@
 Buckets tile a box that holds every site; the kernels (``vqe.kernels.index``) keep per bucket
 either the candidate sites that can be nearest to a point of it (fixed site sets) or the sites
 within the radius of it (VQE with radius, a growing set). Exact, with ties going to the lowest
-site index, like brute force (``brute_nearest``), its reference.
+site index, like brute force (``brute_nearest``), its reference. The store builders
+(``vqe.stores.build``) make the grids; ``vqe.nn.grid.GridIndex`` is the same grid as a
+stand-alone nearest-site search (chapter 3).
 
 A fixed set gets about four buckets per site in up to GRID_MAX_DIM dimensions, so a query scans
 one to four candidates; above that a single bucket (a scan of every site) is used, since a
@@ -409,32 +411,3 @@ def brute_nearest(sites: np.ndarray, points: np.ndarray) -> np.ndarray:
         out[k] = int(np.argmin(dist))
     return out
 
-
-class GridIndex:
-    """Exact nearest-site search over a fixed site set (the VQE store's candidate grid), for
-    tests and chapter 3 benchmarks: ``GridIndex(sites).query(points) -> (Q,) int64``."""
-
-    def __init__(self, sites: np.ndarray, lo=None, hi=None, cell: float | None = None,
-                 max_buckets: int = MAX_BUCKETS):
-        from vqe.stores.build import sites_store
-
-        sites = np.ascontiguousarray(sites, dtype=np.float64)
-        lo = sites.min(axis=0) if lo is None else lo
-        hi = sites.max(axis=0) if hi is None else hi
-        self.store = sites_store(sites, n_actions=1, lo=lo, hi=hi, cell=cell,
-                                 max_buckets=max_buckets, with_q=False)
-
-    @property
-    def nbytes(self) -> int:
-        st = self.store
-        return int(st.sites.nbytes + st.cstart.nbytes + st.cand.nbytes)
-
-    def query(self, points: np.ndarray) -> np.ndarray:
-        from vqe.kernels.index import candidate_nearest_batch
-
-        st = self.store
-        points = np.ascontiguousarray(points, dtype=np.float64)
-        out = np.empty(len(points), dtype=np.int64)
-        candidate_nearest_batch(st.sites, int(st.count[0]), st.glo, st.ginv, st.gdims,
-                                st.gstride, st.cstart, st.cand, points, out)
-        return out
