@@ -36,7 +36,7 @@ lint: $(STAMP) ## ruff lint
 	$(BIN)/ruff check vqe pipelines tests
 
 bench: $(STAMP) ## speed benchmarks -> results/bench.json
-	$(BIN)/python -m vqe.bench --out $(RESULTS)/bench.json
+	$(BIN)/python -m benchmarks --out $(RESULTS)/bench.json
 
 # ---- experiments (docs/sweeps.md): each chapter runs every conf/experiment/ch<N>_*.yaml ----
 UI_PORT ?= 5000

@@ -21,8 +21,9 @@ ratio >= 0.5. The Model I reference, a lattice, takes the turn loop's polar shor
 lattices), and its ratio fell from about 0.58 to 0.33 when the shortcut came (e500c28).
 Timings are noisy on a shared machine: compare ratios from one call, not rates across calls.
 
-``python -m vqe.adapt.bench [--episodes 10] [--turns 100000] [--repeats 3] [--clock process]``
-prints the rates and both ratios as JSON.
+``python -m benchmarks.adaptive [--episodes 10] [--turns 100000] [--repeats 3] [--clock
+process]`` prints the rates and both ratios as JSON; ``make bench`` runs 7 rounds
+(``benchmarks.run``).
 """
 
 from __future__ import annotations
@@ -127,8 +128,8 @@ def paired_ratios(runs: dict[str, list[float]]) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m vqe.adapt.bench", description=__doc__.split(
-        "\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m benchmarks.adaptive",
+                                 description=__doc__.split("\n")[0])
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--turns", type=int, default=100_000)
     ap.add_argument("--repeats", type=int, default=3)

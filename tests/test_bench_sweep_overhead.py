@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from vqe.sweep.bench import cpu_ticks, measure, steal_fraction
+from benchmarks.sweep_overhead import cpu_ticks, measure, steal_fraction
 
 
 @pytest.mark.slow

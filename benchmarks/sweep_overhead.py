@@ -22,6 +22,7 @@ during the sweep (Linux /proc/stat; 8-48 % on this 2-core VM with both cores bus
 0-1 % with one), and ``ratio_without_steal`` the ratio against the core time left, ratio x
 (1 - steal_fraction).
 Defaults: 300 points x 2 trials of 10^7 turns (about 0.5-0.7 s of CPU a trial here).
+``python -m benchmarks.sweep_overhead`` prints them as JSON.
 """
 
 from __future__ import annotations

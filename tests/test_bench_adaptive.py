@@ -2,7 +2,7 @@
 
 import pytest
 
-from vqe.adapt.bench import paired_ratios, ratios
+from benchmarks.adaptive import paired_ratios, ratios
 
 
 def test_paired_ratios_take_each_rounds_own_ratio():
