@@ -6,8 +6,9 @@ every claim must come out reproduced; ``effect=False`` removes each pattern, so 
 
 import pandas as pd
 import pytest
+import synthetic
 
-from pipelines import claims, load, report, synthetic
+from pipelines import claims, load, report
 
 IDS = tuple(f"C{i}" for i in range(1, 11))
 

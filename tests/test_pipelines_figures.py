@@ -5,8 +5,9 @@ from types import MappingProxyType
 
 import numpy as np
 import pytest
+import synthetic
 
-from pipelines import partition, synthetic
+from pipelines import partition
 from pipelines.__main__ import main, run
 
 EXPECTED = MappingProxyType({

@@ -3,8 +3,9 @@
 import numpy as np
 import pandas as pd
 import pytest
+import synthetic
 
-from pipelines import load, synthetic
+from pipelines import load
 
 EXPS = ("ch2_qblock", "ch4_lattice", "ch6_m1_addition", "ch7_integration")
 
@@ -84,3 +85,20 @@ def test_snapshots_are_found_and_loaded(written):
 
 def test_mlflow_without_a_store_is_empty(tmp_path):
     assert load.load_mlflow_runs(tmp_path).empty
+
+
+def test_synthetic_run_keys_are_the_project_s(written):
+    """The fixture keys each point as a sweep does (vqe.records.keys, rule 2): a Q-Table point
+    of ch4_lattice built by hand has the same key, and every point has its own."""
+    from vqe.config import EnvConfig, RunConfig, StoreConfig
+    from vqe.records.keys import run_key
+
+    _, frame = written
+    points = frame.groupby("run_key")[["experiment", "store.name", "store.n", "env.n_baits"]]
+    assert points.nunique(dropna=False).max().max() == 1  # one point per key
+    assert frame["run_key"].str.fullmatch("[0-9a-f]{16}").all()
+    cfg = RunConfig(experiment="ch4_lattice", env=EnvConfig(name="baitworld", n_actions=3,
+                                                            n_baits=2),
+                    store=StoreConfig(name="lattice", n=15))
+    ch4 = frame[(frame["experiment"] == "ch4_lattice") & (frame["store.n"] == 15)]
+    assert set(ch4["run_key"]) == {run_key(cfg)}

@@ -5,9 +5,8 @@ from pathlib import Path
 
 import nbformat
 import pytest
+import synthetic
 from nbclient import NotebookClient
-
-from pipelines import synthetic
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
 NAMES = ("explore_records.ipynb", "partitions.ipynb")

@@ -1,4 +1,5 @@
-"""Synthetic records with known answers, in the documented layout, for tests and previews.
+"""Synthetic records with known answers, in the documented layout: the tests' fixture for the
+pipelines (loader, claims, figures, partitions, notebooks) before or without real sweeps.
 
 ``effect=True`` builds every experiment of docs/model.md §8 so that each claim C1-C10 holds with a
 clear margin (and the thesis's absolute levels: about 1500 and 2000 rewards per episode);
@@ -9,13 +10,18 @@ methods, Q-Table running in every dimension). Nothing here simulates the agent: 
 ``write_records(frame, root)`` writes any records frame as
 ``runs/experiment=<id>/<run_key>.parquet`` and ``write_snapshots`` adds
 ``snapshots/experiment=<id>/<run_key>/trial-<k>.npz`` for the 2-D experiments, so the loader
-and the partition pictures can be exercised before real sweeps exist.
+and the partition pictures can be exercised before real sweeps exist. Each point's
+``run_key`` is the project's own (:func:`run_key`: vqe.sweep.points.Point, key rule 2 of
+vqe.records.keys) of a valid configuration: the experiment's fixed settings
+(:data:`SETTINGS`), the point's parameters and the budget's name.
+
+From a checkout: ``PYTHONPATH=tests python -c "import synthetic; synthetic.write_all('/tmp/fake')"``
+(then ``python -m pipelines all --results /tmp/fake``).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -24,16 +30,44 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipelines.derive import fold_offset
+from vqe.records.keys import config_from_params
+from vqe.sweep.points import Point
 
 RADII = (0.03, 0.04, 0.044, 0.045, 0.05, 0.053, 0.06, 0.07, 0.075, 0.08, 0.085, 0.09)
 MODEL1_BOX = (np.zeros(2), np.ones(2))
 MODEL2_BOX = (np.full(2, -100.0), np.full(2, 100.0))
 
 
-def run_key(experiment: str, params: dict) -> str:
-    """A stable id of a sweep point (hash of its parameters)."""
-    blob = json.dumps({"experiment": experiment, **params}, sort_keys=True, default=str)
-    return hashlib.sha1(blob.encode()).hexdigest()[:12]
+# what each experiment fixes besides its swept parameters (conf/experiment/<id>.yaml and its
+# env group): enough for a valid configuration of the same world
+_MODEL1 = {"env.name": "model1", "env.n_actions": 3}
+_BAIT2 = {"env.name": "baitworld", "env.n_actions": 3, "env.n_baits": 2}
+SETTINGS = {
+    "ch2_qblock": {"env.name": "baitworld", "env.n_actions": 3},
+    "ch3_nn": {},
+    "ch4_lattice": _BAIT2, "ch4_radius": _BAIT2,
+    "ch5_m1_noise": _MODEL1, "ch5_m1_rotation": _MODEL1,
+    "ch5_m2_noise": {"env.name": "model2"}, "ch5_m2_rotation": {"env.name": "model2"},
+    "ch5_m2_rotation360": {"env.name": "model2"},
+    "ch6_m1_addition": _MODEL1, "ch6_m2_addition": {"env.name": "model2"},
+    "ch7_integration": {**_MODEL1, "env.random_step": True, "env.step_min": 2.0,
+                        "env.step_max": 5.0},
+}
+TRIAL_FNS = {"ch3_nn": "vqe.nn.bench:run_trial"}  # the experiments' hydra.launcher.trial_fn
+
+
+def run_key(experiment: str, params: dict, budget: str = "thesis") -> str:
+    """The point's run key as a sweep makes it (vqe.sweep.points.Point: the keys its trial
+    reads at non-default values), of the configuration SETTINGS[experiment] + ``params`` with
+    budget.name ``budget``."""
+    return _run_key(experiment, tuple(sorted(params.items())), budget)
+
+
+@functools.cache
+def _run_key(experiment: str, params: tuple, budget: str) -> str:
+    cfg = config_from_params({**SETTINGS[experiment], **dict(params), "experiment": experiment,
+                              "budget.name": budget})
+    return Point(cfg, trial_fn=TRIAL_FNS.get(experiment)).run_key
 
 
 def _points(effect: bool, angle_step: int) -> list[tuple[str, dict, dict]]:
@@ -122,7 +156,7 @@ def make_records(effect: bool = True, trials: int = 5, episodes: int = 12, budge
     for exp, params, model in _points(effect, angle_step):
         if experiments is not None and exp not in experiments:
             continue
-        key = run_key(exp, params)
+        key = run_key(exp, params, budget)
         for t in range(trials):
             trial_seed = int(rng.integers(2**31))
             if model["status"] != "ok":
@@ -168,7 +202,7 @@ def _nn_rows(rng, trials: int, budget: str) -> list[dict]:
                 for dims in (2, 4, 8, 16, 40):
                     params = {"nn.method": method, "nn.arrangement": arrangement,
                               "nn.n_sites": n_sites, "nn.dims": dims, "nn.query_kind": "uniform"}
-                    key = run_key("ch3_nn", params)
+                    key = run_key("ch3_nn", params, budget)
                     for t in range(trials):
                         cost = {"brute": n_sites * dims,
                                 "kdtree": np.log2(n_sites) * 2 ** min(dims, 12),
