@@ -106,9 +106,10 @@ def write(path: Path, result: dict) -> None:
 
 
 def run_all(repeats: int, only: set[str] | None) -> dict:
-    """Every benchmark (or the turn-loop cases in ``only``) as the run's dict."""
-    result = {"cases": turns.kernel_cases(repeats, only), "machine": machine(),
-              "repeats": repeats, "date": time.strftime("%Y-%m-%d"), "commit": commit()}
+    """Every benchmark (or the turn-loop cases in ``only``) as the run's dict; ``commit`` and
+    ``date`` are taken first (the code measured is the checkout's as the run starts)."""
+    result = {"commit": commit(), "date": time.strftime("%Y-%m-%d")}
+    result.update(cases=turns.kernel_cases(repeats, only), machine=machine(), repeats=repeats)
     if only:
         return result
     result.update(turns.twin_ratio())

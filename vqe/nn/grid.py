@@ -32,7 +32,8 @@ class GridIndex:
     """Exact nearest-site search over a fixed site set (the VQE store's candidate grid), for
     tests and the chapter 3 benchmark: ``GridIndex(sites).query(points) -> (Q,) int64``, ties
     to the lowest index. lo, hi: the grid's box (default: the sites' bounding box); cell:
-    bucket width (None: about 4 buckets per site); max_buckets: cap on the buckets (None:
+    bucket width in observation units (None: about 4 buckets per site, one bucket above
+    vqe.stores.index.GRID_MAX_DIM dimensions); max_buckets: cap on the buckets (None:
     vqe.stores.index.MAX_BUCKETS)."""
 
     def __init__(self, sites: np.ndarray, lo=None, hi=None, cell: float | None = None,
@@ -66,7 +67,7 @@ class GridIndex:
 class Grid(NearestSite):
     """Exact search with the project's bucket grid, ties -> lowest index.
 
-    cell: bucket width in observation units (None: the grid's default, the mean site spacing);
+    cell: bucket width in observation units (None: the grid's default, as :class:`GridIndex`);
     max_buckets: cap on the number of buckets (None: the grid's default).
     """
 
