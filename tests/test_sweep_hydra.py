@@ -103,7 +103,7 @@ def objectives(results: Path) -> dict[float, float]:
     out = {}
     for f in sorted(results.glob("runs/ch5_m2_noise/*.parquet")):
         t = pq.read_table(f)
-        out[t.column("learner.alpha")[0].as_py()] = pc.mean(t.column("rewards")).as_py()
+        out[t.column("learner_alpha")[0].as_py()] = pc.mean(t.column("rewards")).as_py()
     return out
 
 
