@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import ast
 import functools
+import importlib.util
 import json
 import re
+import site
 from pathlib import Path
 
 import pytest
@@ -43,6 +45,12 @@ SUFFIXES = ("py", "md", "yaml", "json", "ipynb", "toml", "lock")
 # what ``make demo`` writes into results/ (git-ignored): files, and folders with all below
 GENERATED = ("results/report.md", "results/report.html", "results/figures/", "results/runs/",
              "results/snapshots/")
+
+# what Hydra writes into each job's folder (``<job>/.hydra/config.yaml``)
+HYDRA_JOB_FILES = (".hydra/",)
+# files named because they must not exist (the wheel carries no hydra_plugins/__init__.py:
+# a namespace package shared with other plugins)
+ABSENT_ON_PURPOSE = ("hydra_plugins/__init__.py",)
 
 _PACKAGE = "(?:" + "|".join(PACKAGES) + ")"
 _FOLDER = "(?:" + "|".join((*PACKAGES, "conf", "docs", "tests", "notebooks", "results")) + ")"
@@ -147,9 +155,23 @@ def _answered_by_getattr(tree: ast.Module) -> set[str]:
     return set()
 
 
+def _installed(dotted_or_path: str) -> bool:
+    """True when the name lies in an installed distribution: a plugin in the ``hydra_plugins``
+    namespace package (``hydra_plugins.hydra_optuna_sweeper...``), or another package's source
+    file (``gymnasium/envs/classic_control/acrobot.py``)."""
+    first = dotted_or_path.replace("/", ".").split(".")
+    if first[0] == "hydra_plugins" and len(first) > 1:
+        return importlib.util.find_spec(f"hydra_plugins.{first[1]}") is not None
+    if first[0] in PACKAGES:
+        return False
+    return any((Path(base) / dotted_or_path).exists() for base in site.getsitepackages())
+
+
 def resolve_dotted(name: str) -> str | None:
     """None when ``name`` (``a.b.c`` or ``a.b:c``) names something that exists, else why not."""
     parts = tuple(name.replace(":", ".").split("."))
+    if ROOT.joinpath(*parts).is_dir() or _installed(name):  # a data folder (vqe.conf), a plugin
+        return None
     for cut in range(len(parts), 0, -1):
         module = _module_file(parts[:cut])
         if module is not None:
@@ -173,6 +195,10 @@ def resolve_dotted(name: str) -> str | None:
 def resolve_path(mention: str, where: Path) -> str | None:
     """None when the file ``mention`` exists (see the module docstring), else why not."""
     if mention in GENERATED or mention.startswith(tuple(g for g in GENERATED if g[-1] == "/")):
+        return None
+    if mention.lstrip("/").startswith(HYDRA_JOB_FILES) or mention in ABSENT_ON_PURPOSE:
+        return None
+    if _installed(mention):
         return None
     for base in (ROOT, ROOT / "vqe", ROOT / "docs", where.parent):
         if (base / mention).exists():
