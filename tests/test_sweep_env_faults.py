@@ -90,7 +90,8 @@ def test_a_disk_that_fills_up_mid_sweep(tmp_path):
     clean = cli(*SMALL, f"results_dir={tmp_path / 'clean'}", "launcher.tracking=false")
     assert clean.returncode == 0, clean.stderr
     with tmpfs(tmp_path / "full") as mount:
-        ballast = fill(mount, leave_kib=96)  # room for two or three points' files
+        # room for two or three points' files (records schema 3: ~45 KiB a point)
+        ballast = fill(mount, leave_kib=160)
         target = mount / "results"
         proc = cli(*SMALL, f"results_dir={target}", "launcher.tracking=false")
         assert proc.returncode == EXIT_ENVIRONMENT, proc.stderr

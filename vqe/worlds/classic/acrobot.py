@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
-from vqe.worlds.classic import fields
+import vqe.worlds.classic.fields as fields
 from vqe.worlds.classic.npmath import cos32, pow64, sin32, uniform
 
 GYM_ID = "Acrobot-v1"

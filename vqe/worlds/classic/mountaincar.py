@@ -18,7 +18,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vqe.worlds.classic import fields
+import vqe.worlds.classic.fields as fields
 from vqe.worlds.classic.npmath import uniform
 
 GYM_ID = "MountainCar-v0"

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from vqe.worlds.classic import fields
+import vqe.worlds.classic.fields as fields
 from vqe.worlds.classic.npmath import pow64, powf, uniform
 
 GYM_ID = "Pendulum-v1"
