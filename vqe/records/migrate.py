@@ -62,7 +62,14 @@ from vqe.records.keys import (
     leaf_params,
     param_types,
 )
-from vqe.records.parquet import CorruptRecord, merge, read_point, split_trials, write_point
+from vqe.records.parquet import (
+    CorruptRecord,
+    completed,
+    merge,
+    read_point,
+    split_trials,
+    write_point,
+)
 from vqe.records.paths import LEGACY_PREFIX, RecordPaths
 from vqe.records.schema import (
     DONE_STATUSES,
@@ -76,6 +83,7 @@ from vqe.records.schema import (
     SNAPSHOT_KEPT,
     SNAPSHOT_NONE,
     STATUS_OK,
+    declared,
     trial_table,
 )
 from vqe.records.snapshots import is_readable
@@ -476,6 +484,38 @@ def migrate(results_dir: str | os.PathLike, *, snapshots_kept: bool = True,
     return report
 
 
+def complete_files(results_dir: str | os.PathLike, trial_fn: str | None = None) -> int:
+    """Rewrite, atomically and in place, every point file of today's layout that lacks columns
+    declared after it was written (vqe.records.parquet.completed: a new key the point's trial
+    reads holds its value, a key it does not read and a new extra are null), so a folder of
+    files written before and after a new column reads whole with any reader. Returns the number
+    of files rewritten; a file that is complete, or not completable, is left alone (the sweep
+    quarantines the latter)."""
+    from vqe.sweep.points import Point
+
+    paths = RecordPaths.of(results_dir)
+    want = declared()
+    done = 0
+    for experiment, file in paths.point_files():
+        schema = pq.read_schema(file)
+        if schema.equals(want, check_metadata=False):
+            continue
+        meta = schema.metadata or {}
+        try:
+            cfg = config_from_params(json.loads(meta[META_CONFIG]))
+            point = Point(cfg, trial_fn=trial_fn or Experiment.of(experiment).trial_fn)
+        except (KeyError, ConfigError, ValueError, TypeError):
+            continue
+        table = completed(pq.read_table(file), point.params)
+        if not table.schema.equals(want, check_metadata=False):
+            continue
+        write_point(file, table, run_key=meta[META_RUN_KEY].decode(),
+                    config_json=meta[META_CONFIG].decode(), key_json=meta[META_KEY].decode(),
+                    swept=json.loads(meta.get(META_SWEPT, b"[]")), temp_dir=paths.temp)
+        done += 1
+    return done
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vqe.records.migrate",
                                  description=__doc__.split("\n\n")[0])
@@ -497,6 +537,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for line in report.lines():
         print(line)
+    filled = complete_files(args.results_dir, args.trial_fn)
+    if filled:
+        print(f"migrate: {filled} point files completed with the columns declared after them")
     store = RecordPaths.of(args.results_dir).mlflow_db
     if report.files and not args.no_tracking and store.exists():
         from vqe.records.rebuild import rebuild_tracking

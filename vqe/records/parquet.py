@@ -7,6 +7,16 @@ carry CRC checksums that are verified on read) or whose rows contradict its own 
 raises :class:`CorruptRecord`; the driver moves it aside and recomputes its trials. So does a
 file whose columns are not those of the declared schema (vqe.records.schema.declared): every
 file of a results dir has that one schema, which is what lets every reader read the folder.
+
+One difference is not corruption: a file written before a configuration key or an extra was
+added to the schema lacks that key's column (and only such columns). :func:`read_point`
+completes it in memory (:func:`completed`): the new parameter column holds the point's value
+where the caller gives the point's parameters (the driver does: a new key the trial reads holds
+its default, which is the behaviour the old trial had), null otherwise; a new extra column is
+null. The file itself is rewritten only when the driver writes that point anyway (new trials),
+so adding a field never rewrites shipped records (results/thesis) and never reruns anything;
+``python -m vqe.records.migrate DIR`` completes a whole dir on disk, for readers that read a
+folder of files written before and after a new column (docs/sweeps.md, "Records").
 """
 
 from __future__ import annotations
@@ -15,6 +25,7 @@ import json
 import os
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -34,7 +45,9 @@ from vqe.records.schema import (
     SCHEMA_VERSION,
     SNAPSHOT_KEPT,
     STATUS_OK,
+    config_keys,
     declared,
+    extra_fields,
 )
 
 
@@ -42,8 +55,12 @@ class CorruptRecord(Exception):
     """A point file that is unreadable or inconsistent; its trials must be recomputed."""
 
 
-def read_point(path: str | os.PathLike, run_key: str) -> pa.Table:
-    """The checked table of a point file (raises CorruptRecord, FileNotFoundError)."""
+def read_point(path: str | os.PathLike, run_key: str, params: dict[str, Any] | None = None
+               ) -> pa.Table:
+    """The checked table of a point file, in the declared schema (raises CorruptRecord,
+    FileNotFoundError). A file lacking only columns declared after it was written is completed
+    (:func:`completed`, with ``params``: the point's ``{dotted key: value}`` parameter columns,
+    vqe.sweep.points.Point.params)."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(path)
@@ -51,8 +68,46 @@ def read_point(path: str | os.PathLike, run_key: str) -> pa.Table:
         table = pq.read_table(path, page_checksum_verification=True)
     except (pa.ArrowException, OSError, ValueError) as err:
         raise CorruptRecord(f"{path.name}: unreadable ({err})") from err
+    table = completed(table, params)
     check(table, run_key, path.name)
     return table
+
+
+def later_columns() -> frozenset[str]:
+    """The columns a schema-3 file may lack because they were declared after it was written:
+    the parameter and extra columns (core and provenance columns are in every schema-3 file)."""
+    return frozenset(config_keys()) | {f.name for f in extra_fields()}
+
+
+def completed(table: pa.Table, params: dict[str, Any] | None = None) -> pa.Table:
+    """``table`` with the declared columns it lacks added, if it lacks only
+    :func:`later_columns` and every column it has is declared, with its type, in the declared
+    order (else ``table`` unchanged, for :func:`check` to refuse). A missing parameter column
+    holds ``params[key]`` for every row when ``params`` has the key (the point's value: the old
+    trial behaved as the key's default, which is what a key added later must default to), else
+    null; a missing extra column is null. The file's metadata is kept."""
+    want = declared()
+    have = table.schema
+    if have.equals(want, check_metadata=False):
+        return table
+    names = set(have.names)
+    missing = [f for f in want if f.name not in names]
+    if not missing or any(f.name not in later_columns() for f in missing):
+        return table
+    kept = [f for f in want if f.name in names]
+    if len(kept) != len(have) or any(not have.field(i).equals(f) for i, f in enumerate(kept)):
+        return table
+    keys = config_keys()
+    n = table.num_rows
+    cols = {name: table[name] for name in have.names}
+    for f in missing:
+        key = keys.get(f.name)
+        if params is not None and key in params and params[key] is not None:
+            cols[f.name] = pa.array([params[key]] * n, f.type)
+        else:
+            cols[f.name] = pa.nulls(n, f.type)
+    out = pa.Table.from_arrays([cols[f.name] for f in want], schema=want)
+    return out.replace_schema_metadata(have.metadata)
 
 
 def check(table: pa.Table, run_key: str, name: str = "table") -> None:

@@ -403,7 +403,7 @@ class Tracker:
                 if table is None:
                     try:
                         table = read_point(self.paths.point(point.experiment, point.run_key),
-                                           point.run_key)
+                                           point.run_key, point.params)
                     except (FileNotFoundError, CorruptRecord) as err:
                         self.errors.append(f"mlflow: no records for {point.run_key}: {err}")
                         continue

@@ -202,7 +202,8 @@ def _set_aside_bad_snapshots(paths: RecordPaths, point: Point, statuses: dict[in
 def _recorded(paths: RecordPaths, point: Point) -> set[int]:
     """Trials of ``point`` done on disk (unlocked read; a corrupt file counts as none)."""
     try:
-        table = read_point(paths.point(point.experiment, point.run_key), point.run_key)
+        table = read_point(paths.point(point.experiment, point.run_key), point.run_key,
+                           point.params)
     except (FileNotFoundError, CorruptRecord):
         return set()
     return _done(paths, point, table)
@@ -302,7 +303,7 @@ def run_sweep(
         file = paths.point(point.experiment, point.run_key)
         table = None
         try:
-            table = read_point(file, point.run_key)
+            table = read_point(file, point.run_key, point.params)
         except FileNotFoundError:
             pass
         except CorruptRecord as err:

@@ -63,7 +63,7 @@ def objective(point: Point) -> float | None:
     trial function records no rewards (ch3_nn's benchmark)."""
     file = RecordPaths.of(point.cfg.results_dir).point(point.experiment, point.run_key)
     try:
-        table = read_point(file, point.run_key)
+        table = read_point(file, point.run_key, point.params)
     except (FileNotFoundError, CorruptRecord):
         return None
     if "rewards" not in table.column_names:
