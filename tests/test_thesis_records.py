@@ -14,13 +14,14 @@ import pytest
 from test_configs import EXPERIMENTS, sweep_points
 
 from vqe.records.keys import KEY_VERSION
-from vqe.records.parquet import read_point
+from vqe.records.parquet import completed, read_point
 from vqe.records.paths import RecordPaths
 from vqe.records.schema import declared
 from vqe.sweep import run_sweep
 from vqe.sweep.driver import plan
 
 THESIS = Path(__file__).resolve().parents[1] / "results" / "thesis"
+THESIS_EXPERIMENTS = tuple(e for e in EXPERIMENTS if e.startswith("ch"))  # the thesis's own
 
 
 def fail_if_called(cfg, trial):
@@ -52,18 +53,23 @@ def test_a_thesis_experiment_rerun_against_its_records_runs_nothing(copied):
 
 def test_results_thesis_holds_one_rule_2_file_per_point():
     paths = RecordPaths.of(THESIS)
-    assert sorted(p.name for p in paths.runs_root.iterdir()) == sorted(EXPERIMENTS)
+    assert sorted(p.name for p in paths.runs_root.iterdir()) == sorted(THESIS_EXPERIMENTS)
     assert not paths.legacy_runs()
-    for name in EXPERIMENTS:
+    schemas = set()
+    for name in THESIS_EXPERIMENTS:
         files = sorted(paths.runs(name).glob("*.parquet"))
         keys = {p.run_key for p in sweep_points(f"+experiment={name}", "budget=thesis")}
         assert {f.stem for f in files} == keys, name  # every point of the sweep, no other
-        for f in files:  # the declared schema, the current version
-            assert pq.read_schema(f).equals(declared(), check_metadata=False), f
+        for f in files:  # the declared schema, or one that lacks only columns declared later
+            schema = pq.read_schema(f)
+            schemas.add(schema.remove_metadata())
+            done = completed(schema.empty_table().replace_schema_metadata(schema.metadata))
+            assert done.schema.equals(declared(), check_metadata=False), f
         sample = read_point(files[0], files[0].stem)
         assert sample.schema.metadata[b"vqe.schema_version"] == b"3"
         assert set(sample["key_version"].to_pylist()) == {KEY_VERSION}
         assert set(sample["budget"].to_pylist()) == {"thesis"}
         ok = sample.filter(pc.equal(sample["status"], "ok"))
         assert set(ok["snapshot"].to_pylist()) <= {"none"}  # the snapshots are not shipped
+    assert len(schemas) == 1  # one schema in every file: every reader reads the folder whole
     assert not (THESIS / "snapshots").exists()
