@@ -13,7 +13,7 @@ import pandas as pd
 from . import claims, figures
 from .derive import param, with_dims
 from .load import OK, REFUSED, experiment_frame, ok_rows
-from .stats import per_trial
+from .stats import per_trial, select
 
 CHAPTER = "ch2"
 EXPERIMENT = "ch2_qblock"
@@ -99,11 +99,14 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
     rewards = per_trial(sub, ["store", "dims"], "rewards", "last25")
     both = sorted(set(rewards[rewards["store"] == "lattice"]["dims"])
                   & set(rewards[rewards["store"] == "qblock"]["dims"]))
-    pairs = [(_vals(rewards, "qblock", d), _vals(rewards, "lattice", d)) for d in both]
-    checks.append(claims.equivalence("equivalent", defs["equivalent"], pairs, EQUIV_MARGIN))
+    pairs = [(select(rewards, store="qblock", dims=d), select(rewards, store="lattice", dims=d))
+             for d in both]
+    checks.append(claims.equivalence("equivalent", defs["equivalent"], pairs, EQUIV_MARGIN,
+                                     claims.SHARES_BAITS))
 
     secs = per_trial(sub, ["store", "dims"], "seconds", "all", how="sum")
-    groups = [g for d in both for g in (_vals(secs, "qblock", d), _vals(secs, "lattice", d))]
+    groups = [np.asarray(select(secs, store=store, dims=d)) for d in both
+              for store in ("qblock", "lattice")]
 
     def ratio(m):
         logs = [np.log(np.asarray(m[2 * i]) / np.asarray(m[2 * i + 1])) for i in range(len(both))]
@@ -119,11 +122,6 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
                "equivalent": "Q-Block creates cells on first visit with fresh random Q values; "
                              "in high dimensions few cells are revisited"}
     return [claims.Claim("C1", CHAPTER, STATEMENT, EXPERIMENTS, checks, used, reasons=reasons)]
-
-
-def _vals(table: pd.DataFrame, store: str, dims: float) -> np.ndarray:
-    sel = table[(table["store"] == store) & (table["dims"] == dims)]
-    return sel["value"].to_numpy(float)
 
 
 def plot(df: pd.DataFrame, out, results=None, budget: str | None = None) -> list[figures.Figure]:

@@ -14,7 +14,7 @@ import pandas as pd
 from . import claims, figures
 from .derive import param, with_method
 from .load import experiment_frame
-from .stats import per_trial
+from .stats import per_trial, select
 
 CHAPTER = "ch4"
 EXPERIMENTS = ("ch4_lattice", "ch4_radius")
@@ -49,10 +49,6 @@ def radius_frame(df, budget=None):
     return sub, used
 
 
-def _vals(table, col, level):
-    return table[np.isclose(table[col].astype(float), level)]["value"].to_numpy(float)
-
-
 def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
     """Claims C2 and C3."""
     return [_c2(df, budget), _c3(df, budget)]
@@ -69,9 +65,10 @@ def _c2(df, budget):
         return claims.Claim("C2", CHAPTER, C2, ("ch4_lattice",), checks, used)
     early = per_trial(sub, ["store_n"], "rewards", "first25")
     final = per_trial(sub, ["store_n"], "rewards", "last25")
-    checks = [claims.directional("10x10 faster", d_early, _vals(early, "store_n", 10),
-                                 _vals(early, "store_n", 15), MARGIN)]
-    groups = [g for g in (_vals(final, "store_n", 10), _vals(final, "store_n", 15)) if len(g)]
+    checks = [claims.directional("10x10 faster", d_early, select(early, store_n=10),
+                                 select(early, store_n=15), MARGIN, pairing=claims.SHARES_BAITS)]
+    groups = [np.asarray(g) for g in (select(final, store_n=10), select(final, store_n=15))
+              if len(g)]
     checks.append(claims.band("about 1500", d_final, groups,
                               lambda m: np.mean(np.stack([np.asarray(x) for x in m]), axis=0),
                               *FINAL_1500, 1500.0, "rewards/episode", used))
@@ -95,13 +92,13 @@ def _c3(df, budget):
         return claims.Claim("C3", CHAPTER, C3, ("ch4_radius",), checks, used)
     rad = sub[(sub["method"] == "radius") & np.isclose(param(sub, "store_radius", -1.0), RADIUS)]
     lat = sub[sub["method"] == "lattice"]
-    r_final = per_trial(rad, [], "rewards", "last25")["value"].to_numpy(float)
-    l_final = per_trial(lat, [], "rewards", "last25")["value"].to_numpy(float)
-    r_states = per_trial(rad, [], "n_states", "last")["value"].to_numpy(float)
-    l_states = per_trial(lat, [], "n_states", "last")["value"].to_numpy(float)
-    checks = [claims.directional(names[0], d_more, r_final, l_final, MARGIN),
-              claims.directional(names[1], d_states, l_states, r_states, MARGIN, unit="states"),
-              claims.band(names[2], d_level, [r_final], lambda m: np.asarray(m[0]),
+    r_final, l_final = (select(per_trial(g, [], "rewards", "last25")) for g in (rad, lat))
+    r_states, l_states = (select(per_trial(g, [], "n_states", "last")) for g in (rad, lat))
+    checks = [claims.directional(names[0], d_more, r_final, l_final, MARGIN,
+                                 pairing=claims.SHARES_BAITS),
+              claims.directional(names[1], d_states, l_states, r_states, MARGIN, unit="states",
+                                 pairing=claims.SHARES_BAITS),
+              claims.band(names[2], d_level, [np.asarray(r_final)], lambda m: np.asarray(m[0]),
                           *FINAL_2000, 2000.0, "rewards/episode", used)]
     reasons = {names[0]: "a radius store creates states on demand; with the pinned relocation "
                          "rule it may need more episodes than the lattice to catch up",

@@ -14,7 +14,7 @@ import pandas as pd
 from . import claims, figures, partition
 from .derive import param, with_offset
 from .load import experiment_frame
-from .stats import per_trial
+from .stats import EMPTY, groups_of, per_trial
 
 CHAPTER = "ch5"
 EXPERIMENTS = ("ch5_m1_noise", "ch5_m1_rotation", "ch5_m2_noise", "ch5_m2_rotation",
@@ -22,6 +22,11 @@ EXPERIMENTS = ("ch5_m1_noise", "ch5_m1_rotation", "ch5_m2_noise", "ch5_m2_rotati
 MARGIN = 0.05
 TOLERANCE = 5.0  # degrees: neighbours of the claimed angle on the 5-degree grid are not rivals
 BEST_OFFSET = {3: 60.0, 4: 45.0, 6: 30.0}  # thesis: best misalignment per number of actions
+# Every chapter-5 comparison is between VQE sets of one size n in one world: trial k of each
+# point draws the same initial Q values and start state (docs/interpretations.md, "Common
+# random numbers"); jittered sets also share the jitter's uniforms.
+PAIRED = claims.SHARES_START
+PAIRED_JITTER = claims.SHARES_JITTER
 
 C4 = "Model I: reward counts fall as lattice noise grows (10x10 and 20x20)."
 C5 = "Model I: rotating the 20x20 lattice lowers reward counts most at 45 degrees."
@@ -33,8 +38,9 @@ BARS = "bars: 95 % bootstrap CI over trials"
 
 
 def _levels(table: pd.DataFrame, col: str):
-    levels = sorted(table[col].dropna().unique())
-    return levels, [table[table[col] == lv]["value"].to_numpy(float) for lv in levels]
+    """The sorted levels of ``col`` and their groups (pipelines.stats.Trials, which pair)."""
+    by = groups_of(table, col)
+    return list(by), list(by.values())
 
 
 def _sizes(sub: pd.DataFrame) -> list:
@@ -60,7 +66,7 @@ def _c4(df, budget):
         table = per_trial(sub[sub["store_n"] == n], ["store_noise"], "rewards", "all")
         levels, groups = _levels(table, "store_noise")
         checks.append(claims.trend(f"falls with noise, n={int(n)}", d.format(n=int(n)), levels,
-                                   groups, -1, MARGIN))
+                                   groups, -1, MARGIN, PAIRED_JITTER))
     return claims.Claim("C4", CHAPTER, C4, ("ch5_m1_noise",), checks, used)
 
 
@@ -76,10 +82,10 @@ def _c5(df, budget):
                       "all")
     levels, groups = _levels(table, "angle")
     by = dict(zip(levels, groups, strict=True))
-    checks = [claims.directional("45 below 0", d_drop, by.get(0.0, np.array([])),
-                                 by.get(45.0, np.array([])), MARGIN),
+    checks = [claims.directional("45 below 0", d_drop, by.get(0.0, EMPTY), by.get(45.0, EMPTY),
+                                 MARGIN, pairing=PAIRED),
               claims.extremal("lowest at 45", d_min, levels, groups, 45.0, TOLERANCE, -1, MARGIN,
-                              "rewards/episode")]
+                              "rewards/episode", PAIRED)]
     return claims.Claim("C5", CHAPTER, C5, ("ch5_m1_rotation",), checks, used)
 
 
@@ -96,10 +102,10 @@ def _c6(df, budget):
     for n in _sizes(sub):
         table = per_trial(sub[sub["store_n"] == n], ["store_noise"], "rewards", "first25")
         levels, groups = _levels(table, "store_noise")
-        lattice = groups[0] if levels and levels[0] == 0 else np.array([])
-        jitter = groups[-1] if levels and levels[-1] > 0 else np.array([])
+        lattice = groups[0] if levels and levels[0] == 0 else EMPTY
+        jitter = groups[-1] if levels and levels[-1] > 0 else EMPTY
         checks.append(claims.directional(f"lattice faster, n={int(n)}", d.format(n=int(n)),
-                                         lattice, jitter, MARGIN))
+                                         lattice, jitter, MARGIN, pairing=PAIRED_JITTER))
     return claims.Claim("C6", CHAPTER, C6, ("ch5_m2_noise",), checks, used)
 
 
@@ -146,16 +152,15 @@ def _c7_checks(sub, exp, best_by_n, tag=""):
             levels, groups = _levels(table, "offset")
             by = dict(zip(levels, groups, strict=True))
             checks.append(claims.directional(f"N={N}, n={int(n)}: {int(best)} > 0{tag}",
-                                             _C7_CONTRAST.format(**fmt),
-                                             by.get(best, np.array([])), by.get(0.0, np.array([])),
-                                             MARGIN))
+                                             _C7_CONTRAST.format(**fmt), by.get(best, EMPTY),
+                                             by.get(0.0, EMPTY), MARGIN, pairing=PAIRED))
             checks.append(claims.extremal(f"N={N}, n={int(n)}: highest at {int(best)}{tag}",
                                           _C7_BEST.format(**fmt), levels, groups, best, TOLERANCE,
-                                          +1, MARGIN, "rewards/episode"))
+                                          +1, MARGIN, "rewards/episode", PAIRED))
             if N == 4:
                 checks.append(claims.extremal(f"N=4, n={int(n)}: lowest at 0{tag}",
                                               _C7_LOW.format(**fmt), levels, groups, 0.0,
-                                              TOLERANCE, -1, MARGIN, "rewards/episode"))
+                                              TOLERANCE, -1, MARGIN, "rewards/episode", PAIRED))
     return checks
 
 

@@ -13,7 +13,7 @@ import pandas as pd
 from . import claims, figures, partition
 from .derive import param, with_method
 from .load import experiment_frame
-from .stats import per_trial
+from .stats import per_trial, select
 
 CHAPTER = "ch6"
 EXPERIMENTS = ("ch6_m2_addition", "ch6_m1_addition")
@@ -38,10 +38,6 @@ def _frame(df, exp, budget):
     return (with_method(sub) if not sub.empty else sub), used
 
 
-def _vals(table, method):
-    return table[table["method"] == method]["value"].to_numpy(float)
-
-
 def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
     """Claims C8 and C9."""
     return [_c8(df, budget), _c9(df, budget)]
@@ -58,8 +54,9 @@ def _c8(df, budget):
             checks.append(claims.not_run(f"N={N}", d.format(N=N)))
             continue
         table = per_trial(part, ["method"], "rewards", "all")
-        checks.append(claims.directional(f"N={N}", d.format(N=N), _vals(table, "addition"),
-                                         _vals(table, "lattice"), SLIGHT, relative=True))
+        checks.append(claims.directional(f"N={N}", d.format(N=N), select(table, method="addition"),
+                                         select(table, method="lattice"), SLIGHT, relative=True,
+                                         pairing=claims.SHARES_NOTHING))
     reasons = {f"N={N}": "the STV reading of the addition method (docs/model.md §6) is an "
                          "interpretation; the thesis gives no ratio or threshold for every N"
                for N in ACTIONS}
@@ -80,11 +77,10 @@ def _c9(df, budget):
             checks.append(claims.not_run(name, desc))
             continue
         table = per_trial(part, ["method"], "rewards", "all")
-        a, lat = _vals(table, "addition"), _vals(table, "lattice")
-        if moving:
-            check = claims.directional(name, desc, lat, a, margin, relative=True)
-        else:
-            check = claims.directional(name, desc, a, lat, margin, relative=True)
+        a, lat = select(table, method="addition"), select(table, method="lattice")
+        first, second = (lat, a) if moving else (a, lat)
+        check = claims.directional(name, desc, first, second, margin, relative=True,
+                                   pairing=claims.SHARES_NOTHING)
         checks.append(check)
     return claims.Claim("C9", CHAPTER, C9, ("ch6_m1_addition",), checks, used)
 

@@ -15,7 +15,7 @@ import pandas as pd
 from . import claims, figures, partition
 from .derive import with_method
 from .load import experiment_frame
-from .stats import per_trial
+from .stats import per_trial, select
 
 CHAPTER = "ch7"
 EXPERIMENT = "ch7_integration"
@@ -30,10 +30,6 @@ ORDER = ("lattice", "addition", "integration")
 def _frame(df, budget):
     sub, used = experiment_frame(df, EXPERIMENT, budget)
     return (with_method(sub) if not sub.empty else sub), used
-
-
-def _vals(table, method):
-    return table[table["method"] == method]["value"].to_numpy(float)
 
 
 def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
@@ -60,11 +56,13 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
             (names[1], d_more.format(other="addition")), (names[2], d_red))]
         return [claims.Claim("C10", CHAPTER, C10, EXPERIMENTS, checks, used)]
     final = per_trial(sub, ["method"], "rewards", "last25")
-    integ = _vals(final, "integration")
+    integ = select(final, method="integration")
     checks = [claims.directional(names[0], d_more.format(other="lattice"), integ,
-                                 _vals(final, "lattice"), MARGIN, relative=True),
+                                 select(final, method="lattice"), MARGIN, relative=True,
+                                 pairing=claims.SHARES_NOTHING),
               claims.directional(names[1], d_more.format(other="addition"), integ,
-                                 _vals(final, "addition"), MARGIN, relative=True)]
+                                 select(final, method="addition"), MARGIN, relative=True,
+                                 pairing=claims.SHARES_UNTIL_TARGET)]
     last = per_trial(runs, [], "n_states", "last")
     both = peak.merge(last, on=["run_key", "trial"], suffixes=("_peak", "_last"))
     checks.append(claims.paired_reduction(names[2], d_red, both["value_peak"].to_numpy(float),

@@ -59,12 +59,59 @@ def table(claim_list: Sequence[claims.Claim]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _why(claim: claims.Claim, check: claims.Check) -> str:
+def _why(claim: claims.Claim, check: claims.Check, judged: bool = True) -> str:
     parts = [check.note] if check.note else []
+    if check.pairing:
+        parts.append("paired " + check.pairing)
     failed = check.verdict in (claims.NOT_REPRODUCED, claims.INCONCLUSIVE)
-    if failed and check.name in claim.reasons:
+    if judged and failed and check.name in claim.reasons:
         parts.append("likely reason: " + claim.reasons[check.name])
     return "; ".join(parts)
+
+
+PAIRING_TEXT = ("Where two compared groups share trial seeds (trial k of every point is seeded "
+                "from (sweep seed, k): common random numbers), a check is analysed both paired "
+                "(trial k against trial k: whole trials resampled, paired tests) and unpaired "
+                "(each group's trials resampled on their own, Welch); the check's pairing, named "
+                "in its note, says which gives the verdict, and the other follows in a row "
+                "marked ↳. What each pairing shares: docs/interpretations.md, \"Common random "
+                "numbers\".")
+
+
+def check_rows(claim: claims.Claim) -> list[tuple[str, claims.Check, str, str]]:
+    """(label, check, verdict text, note) per row of a claim's table: each check as judged,
+    then, where it was analysed both ways, the analysis that did not give the verdict."""
+    rows = []
+    for k in claim.checks:
+        rows.append((k.name, k, k.verdict, _why(claim, k)))
+        if k.other is not None:
+            how = "paired" if k.other.pairing else "unpaired"
+            rows.append((f"↳ {k.name}, {how}", k.other, f"{k.other.verdict} (not judged)",
+                         _why(claim, k.other, judged=False)))
+    return rows
+
+
+def pairing_changes(claim_list: Sequence[claims.Claim]) -> list[tuple[str, claims.Check]]:
+    """(claim id, check) of every check whose two analyses give different verdicts."""
+    return [(c.cid, k) for c in claim_list for k in c.checks
+            if k.other is not None and k.other.verdict != k.verdict]
+
+
+def _pairing_md(claim_list: Sequence[claims.Claim]) -> list[str]:
+    changed = pairing_changes(claim_list)
+    lines = ["## Paired and unpaired analyses", ""]
+    if not changed:
+        return lines + ["No check's verdict depends on the analysis.", ""]
+    lines += ["Checks whose verdict depends on the analysis (the judged one first):", "",
+              "| claim | check | judged analysis: effect [95 % CI], p | verdict | other analysis: "
+              "effect [95 % CI], p | its verdict |", "|---|---|---|---|---|---|"]
+    for cid, k in changed:
+        o = k.other
+        lines.append(f"| {cid} | {_md(k.name)} | {'paired' if k.pairing else 'unpaired'}: "
+                     f"{_md(k.effect_text())}, p {k.p_text()} | {k.verdict} | "
+                     f"{'paired' if o.pairing else 'unpaired'}: {_md(o.effect_text())}, "
+                     f"p {o.p_text()} | {o.verdict} |")
+    return lines + [""]
 
 
 def _budget_note(claim_list) -> list[str]:
@@ -87,6 +134,7 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
              f"Records: `{results}`. Every number is computed from the records by `pipelines` "
              "(definitions: docs/interpretations.md, figures and claims); verdict rules are in "
              "`pipelines/claims.py`. Intervals are 95 % bootstrap intervals over trials.", "",
+             PAIRING_TEXT, "",
              *_budget_note(claim_list),
              "| claim | chapter | thesis says | headline check | effect [95 % CI] | test | p | "
              "verdict | budget | trials |", "|---|---|---|---|---|---|---|---|---|---|"]
@@ -104,11 +152,13 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
                   f"trials per point: {c.trials or '-'}.", "",
                   "| check | records and episodes used | effect [95 % CI] | test | p | n | "
                   "verdict | note |", "|---|---|---|---|---|---|---|---|"]
-        for k in c.checks:
-            lines.append(f"| {_md(k.name)} | {_md(k.records)} | {_md(k.effect_text())} | "
-                         f"{_md(k.test or '-')} | {k.p_text()} | {k.n or '-'} | {k.verdict} | "
-                         f"{_md(_why(c, k)) or '-'} |")
+        for label, k, verdict, why in check_rows(c):
+            used = _md(k.records) if label == k.name else "as above"
+            lines.append(f"| {_md(label)} | {used} | {_md(k.effect_text())} | "
+                         f"{_md(k.test or '-')} | {k.p_text()} | {k.n or '-'} | {verdict} | "
+                         f"{_md(why) or '-'} |")
         lines.append("")
+    lines += _pairing_md(claim_list)
     lines += ["## Records", "", _frame_md(summary(records)), ""]
     if figure_list:
         lines += ["## Figures", ""]
@@ -159,7 +209,7 @@ def to_html(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: 
              f"<p>Records: <code>{e(str(results))}</code>. Every number is computed from the "
              "records by <code>pipelines</code>; verdict rules are in "
              "<code>pipelines/claims.py</code>. Intervals are 95 % bootstrap intervals over "
-             "trials.</p>", *[f"<p>{e(t).replace('**', '')}</p>" for t in
+             f"trials.</p><p>{e(PAIRING_TEXT)}</p>", *[f"<p>{e(t).replace('**', '')}</p>" for t in
                                _budget_note(claim_list) if t],
              "<table><tr><th>claim</th><th>chapter</th><th>thesis says</th><th>headline check"
              "</th><th>effect [95 % CI]</th><th>test</th><th>p</th><th>verdict</th><th>budget"
@@ -171,11 +221,27 @@ def to_html(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: 
                      f"{c.trials or '-'}.</p><table><tr><th>check</th><th>records and episodes "
                      "used</th><th>effect [95 % CI]</th><th>test</th><th>p</th><th>n</th>"
                      "<th>verdict</th><th>note</th></tr>")
-        for k in c.checks:
-            parts.append(f"<tr><td>{e(k.name)}</td><td>{e(k.records)}</td>"
-                         f"<td>{e(k.effect_text())}</td><td>{e(k.test or '-')}</td>"
-                         f"<td>{k.p_text()}</td><td>{k.n or '-'}</td><td>{_badge(k.verdict)}</td>"
-                         f"<td>{e(_why(c, k)) or '-'}</td></tr>")
+        for label, k, verdict, why in check_rows(c):
+            judged = label == k.name
+            parts.append(f"<tr><td>{e(label)}</td><td>{e(k.records) if judged else 'as above'}"
+                         f"</td><td>{e(k.effect_text())}</td><td>{e(k.test or '-')}</td>"
+                         f"<td>{k.p_text()}</td><td>{k.n or '-'}</td><td>"
+                         f"{_badge(verdict) if judged else e(verdict)}</td>"
+                         f"<td>{e(why) or '-'}</td></tr>")
+        parts.append("</table>")
+    changed = pairing_changes(claim_list)
+    parts.append("<h2>Paired and unpaired analyses</h2><table><tr><th>claim</th><th>check</th>"
+                 "<th>judged analysis</th><th>verdict</th><th>other analysis</th><th>its verdict"
+                 "</th></tr>" if changed else "<h2>Paired and unpaired analyses</h2><p>No "
+                 "check's verdict depends on the analysis.</p>")
+    for cid, k in changed:
+        o = k.other
+        parts.append(f"<tr><td>{cid}</td><td>{e(k.name)}</td><td>"
+                     f"{'paired' if k.pairing else 'unpaired'}: {e(k.effect_text())}, p "
+                     f"{k.p_text()}</td><td>{_badge(k.verdict)}</td><td>"
+                     f"{'paired' if o.pairing else 'unpaired'}: {e(o.effect_text())}, p "
+                     f"{o.p_text()}</td><td>{_badge(o.verdict)}</td></tr>")
+    if changed:
         parts.append("</table>")
     table = summary(records)
     parts.append("<h2>Records</h2>" + (table.to_html(index=False, border=0) if len(table)
