@@ -4,11 +4,12 @@
 every claim must come out reproduced; ``effect=False`` removes each pattern, so none may.
 """
 
+import numpy as np
 import pandas as pd
 import pytest
 import synthetic
 
-from pipelines import claims, load, report
+from pipelines import claims, load, report, stats
 
 IDS = tuple(f"C{i}" for i in range(1, 11))
 
@@ -83,3 +84,45 @@ def test_report_lists_each_claim_with_its_computed_verdict(effect, null, tmp_pat
     assert "<table>" in page.read_text() and "C10" in page.read_text()
     table = report.table(effect)
     assert isinstance(table, pd.DataFrame) and list(table["claim"]) == list(IDS)
+
+
+def _shared_seeds(frame: pd.DataFrame) -> pd.DataFrame:
+    """The records as a sweep writes them: trial k of every point seeded from (0, k)."""
+    from vqe.seeding import trial_seed
+
+    return frame.assign(sweep_seed=0, seed=[trial_seed(0, t) for t in frame["trial"]])
+
+
+def test_shared_seeds_pair_every_declared_comparison(tmp_path):
+    claim_list = report.evaluate(load.tidy(_shared_seeds(synthetic.make_records(effect=True))))
+    checks = {(c.cid, k.name): k for c in claim_list for k in c.checks}
+    assert all(c.verdict == claims.REPRODUCED for c in claim_list)
+    paired = {key for key, k in checks.items() if k.pairing}
+    shown = {key for key, k in checks.items() if k.other is not None and k.other.pairing}
+    assert ("C3", "radius > lattice") in paired and ("C1", "equivalent") in paired
+    assert ("C8", "N=3") in shown and ("C8", "N=3") not in paired  # shares no draw: not judged
+    assert all(k.other is not None for key, k in checks.items() if key in paired)
+    c7 = checks[("C7", "N=4, n=10: 45 > 0")]
+    assert c7.n == 5 and c7.other.n > 5  # pooled offsets pair by their mean per trial
+    text = report.markdown(claim_list, load.empty_frame(), "x")
+    assert "| ↳ radius > lattice, unpaired | as above |" in text
+    assert "## Paired and unpaired analyses" in text
+    null = report.evaluate(load.tidy(_shared_seeds(synthetic.make_records(effect=False, seed=1))))
+    assert all(c.verdict in (claims.NOT_REPRODUCED, claims.INCONCLUSIVE) for c in null)
+
+
+def test_report_lists_the_checks_whose_verdict_the_pairing_changes():
+    rng = np.random.default_rng(5)
+    shared = rng.normal(0, 50, size=10)
+    rows = [{"run_key": key, "trial": t, "value": 100 + shared[t] + up + rng.normal(0, 1),
+             "sweep_seed": 0, "seed": t} for key, up in (("a", 3), ("b", 0)) for t in range(10)]
+    table = pd.DataFrame(rows)
+    a, b = (stats.select(table, run_key=k) for k in "ab")
+    check = claims.directional("a > b", "records", a, b, 0.01, pairing=claims.SHARES_START)
+    claim = claims.Claim("C3", "ch4", "a beats b", ("x",), [check], "thesis")
+    assert report.pairing_changes([claim]) == [("C3", check)]
+    text = report.markdown([claim], load.empty_frame(), "x")
+    assert "| C3 | a > b | paired: " in text and "| reproduced | unpaired: " in text
+    assert "inconclusive (not judged)" in text and "paired by (sweep seed, trial), 10 pairs" in text
+    page = report.to_html([claim], load.empty_frame(), "x")
+    assert "↳ a &gt; b, unpaired" in page and "Paired and unpaired analyses" in page
