@@ -71,6 +71,15 @@ def test_integration_that_never_started_is_inconclusive():
     c10 = next(c for c in report.evaluate(df) if c.cid == "C10")
     assert c10.verdict == claims.INCONCLUSIVE
     assert all("never started" in k.note for k in c10.checks)
+    # counts recorded at episode ends miss a run that adds to 300 and merges within an episode
+    # (the thesis records: peak 299, 131 merged per trial); the merge count decides
+    merged = df.assign(extra_merged=0.0)
+    merged.loc[rows & (merged["episode"] == 2), "extra_merged"] = 131.0
+    c10 = next(c for c in report.evaluate(merged) if c.cid == "C10")
+    assert not any("never started" in k.note for k in c10.checks)
+    assert c10.verdict == claims.REPRODUCED
+    none = next(c for c in report.evaluate(df.assign(extra_merged=0.0)) if c.cid == "C10")
+    assert all("no episode of any trial merged" in k.note for k in none.checks)
 
 
 def test_report_lists_each_claim_with_its_computed_verdict(effect, null, tmp_path):

@@ -3,8 +3,9 @@
 Experiment ``ch7_integration`` (Model I): {13x13 lattice, addition, integration}, 160 episodes.
 "At the same state count (169)" is read as the last 25 % of the episodes, by which time the
 integration has merged down to its target; "reduces the number of states" as the integration
-run's peak state count minus its final one, within each trial. If no integration trial ever held
-``store.adapt.merge_min_added`` states (integration never started: the run is too short), every
+run's peak state count minus its final one, within each trial. If integration never started (no
+episode of any integration trial merged a VQE, per the extra ``merged``; without that column, no
+episode-end state count reached ``store.adapt.merge_min_added``: the run is too short), every
 check is inconclusive.
 """
 
@@ -47,10 +48,8 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
         return [claims.Claim("C10", CHAPTER, C10, EXPERIMENTS, checks, used)]
     runs = sub[sub["method"] == "integration"]
     peak = per_trial(runs, [], "n_states", "all", how="max")
-    start = _start_threshold(runs)
-    if len(peak) and start is not None and (peak["value"] < start).all():
-        note = (f"integration never started: no trial reached store.adapt.merge_min_added = "
-                f"{start:g} states (peak {peak['value'].max():g}); the run is too short")
+    note = _never_started(runs, peak)
+    if note:
         checks = [claims.Check(n, d, claims.INCONCLUSIVE, note=note) for n, d in (
             (names[0], d_more.format(other="lattice")),
             (names[1], d_more.format(other="addition")), (names[2], d_red))]
@@ -71,6 +70,26 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
                          "action that is wrong for part of their area",
                names[1]: "over-integration (thesis Fig. 7.5), see fig7_5_before_after"}
     return [claims.Claim("C10", CHAPTER, C10, EXPERIMENTS, checks, used, reasons=reasons)]
+
+
+def _never_started(runs: pd.DataFrame, peak: pd.DataFrame) -> str:
+    """Why integration never started, or "" if it did (or the records cannot tell).
+
+    The per-episode extra ``merged`` (VQEs merged in the episode) decides where recorded: the
+    state count is recorded at episode ends only, and a run can add up to
+    store.adapt.merge_min_added and merge back within one episode (ch7's thesis records: peak
+    299 at an episode end, 131 merged per trial). Without it, no episode-end count reaching
+    merge_min_added is read as never started."""
+    if "extra_merged" in runs and runs["extra_merged"].notna().any():
+        if (runs["extra_merged"].fillna(0) > 0).any():
+            return ""
+        return ("integration never started: no episode of any trial merged a VQE (extra_merged); "
+                "the run is too short")
+    start = _start_threshold(runs)
+    if len(peak) and start is not None and (peak["value"] < start).all():
+        return (f"integration never started: no trial reached store.adapt.merge_min_added = "
+                f"{start:g} states (peak {peak['value'].max():g}); the run is too short")
+    return ""
 
 
 def _start_threshold(runs: pd.DataFrame) -> float | None:
