@@ -18,7 +18,15 @@ from dataclasses import dataclass, field
 from typing import Any
 
 WORLDS = ("model1", "model2", "baitworld")
+# Episodic tasks (vqe.tasks, vqe.episodes, docs/gym.md): Gymnasium's classic control by name
+# (the compiled twins vqe/MountainCar-v0, ...), or any registered id with env=gym env.id=<id>.
+CLASSIC_TASKS = ("mountaincar", "cartpole", "acrobot", "pendulum")
+TASKS = (*CLASSIC_TASKS, "gym")
+ENVS = (*WORLDS, *TASKS)
 STORES = ("lattice", "qblock", "vqe", "radius", "addition", "integration")
+TASK_ONLY_STORES = ("tiles",)  # tile coding (vqe.stores.tiles): on the episodic tasks only
+ALL_STORES = (*STORES, *TASK_ONLY_STORES)
+TASK_STORES = ("lattice", "qblock", "vqe", "radius", "tiles")  # the stores a task runs
 ADAPTIVE_STORES = ("addition", "integration")  # the stores vqe.adapt grows and merges
 POLICIES = ("egreedy", "softmax", "roulette")
 ARRANGEMENTS = ("lattice", "random")
@@ -36,9 +44,12 @@ class ConfigError(ValueError):
 
 @dataclass
 class EnvConfig:
-    """The world (docs/model.md §3). Lengths in arena units, angles in degrees (CCW, 0 = +x)."""
+    """The world (docs/model.md §3). Lengths in arena units, angles in degrees (CCW, 0 = +x).
+    The episodic tasks (``TASKS``) read ``id``, ``obs_low``, ``obs_high``, ``max_steps`` and
+    (Pendulum) ``n_actions`` only (vqe.tasks, docs/gym.md)."""
 
-    name: str = "model2"  # model1 | model2 | baitworld
+    name: str = "model2"  # model1 | model2 | baitworld | mountaincar | cartpole | acrobot |
+    # pendulum | gym
     arena: float = 100.0  # half-width of the square arena [-arena, arena]^2
     step: float = 5.0  # move length per turn (thesis "velocity 5")
     random_step: bool = False  # chapter 7: step length drawn from U[step_min, step_max) per turn
@@ -56,6 +67,13 @@ class EnvConfig:
     goal_reward: float = 1.0
     wall_reward: float = -1.0
     terminal: bool = False  # treat entry into a reward area as terminal (no bootstrap)
+    # Episodic tasks (vqe.tasks): the Gymnasium id of env=gym; the observation box a store
+    # partitions, in observation units (empty: the space's bounds, or a named task's box);
+    # steps before an episode is truncated (0: the task's time limit, Gymnasium's default).
+    id: str = ""
+    obs_low: list[float] = field(default_factory=list)
+    obs_high: list[float] = field(default_factory=list)
+    max_steps: int = 0
 
 
 @dataclass
@@ -90,13 +108,16 @@ class AdaptConfig:
 class StoreConfig:
     """The value store (docs/model.md §5): how an observation becomes a Q row."""
 
-    name: str = "lattice"  # lattice | qblock | vqe | radius | addition | integration
-    n: int = 10  # lattice divisions per dimension (n^D cells); VQE lattice n x n
+    name: str = "lattice"  # lattice | qblock | vqe | radius | addition | integration | tiles
+    n: int = 10  # lattice divisions per dimension (n^D cells); VQE lattice n x n; tiles: tiles
+    # per dimension of one tiling
     arrangement: str = "lattice"  # vqe: lattice | random (uniform random sites, n^D of them)
     angle: float = 0.0  # vqe: lattice rotation about the space's centre, degrees
     noise: float = 0.0  # vqe: jitter U(-noise, noise) per coordinate, in observation units
     radius: float = 0.045  # radius store: create a site when the nearest is farther than this
     memory_budget: int = 4 * 1024**3  # bytes a Q-Table may allocate (curse of dimensionality)
+    tilings: int = 8  # tiles: offset tilings (Sutton & Barto 2018, 10.1: 8 on MountainCar)
+    table_size: int = 4096  # tiles: rows of the hashed table (tiles3's IHT size), then collisions
     adapt: AdaptConfig = field(default_factory=AdaptConfig)
 
 

@@ -23,7 +23,7 @@ import importlib
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from vqe.config import ADAPTIVE_STORES, EXECUTION_KEYS, RunConfig
+from vqe.config import ADAPTIVE_STORES, EXECUTION_KEYS, TASKS, RunConfig
 
 DEFAULT_TRIAL_FN = "vqe.trial:run_trial"
 NOT_KEYS = frozenset(EXECUTION_KEYS) | {"trials"}  # where/how a run executes; rows of a point
@@ -67,6 +67,7 @@ STORE_BY_KIND = {
     "addition": (*_ADAPT, "store.adapt.target"),
     "integration": (*_ADAPT, *(f"store.adapt.{k}" for k in (
         "merge_target", "merge_min_added", "merge_stable_turns", "merge_every", "probe"))),
+    "tiles": ("store.n", "store.tilings", "store.table_size"),  # episodic tasks only
 }
 # The adaptive stores group STVs by block counting in Model II, by LBG in the other worlds
 # (vqe/adapt/runner.py). store.adapt.magnification is read by nothing (docs/interpretations.md).
@@ -77,9 +78,27 @@ ADAPT_BY_WORLD = {
 ADAPT_BY_WORLD["baitworld"] = ADAPT_BY_WORLD["model1"]
 
 
+# ---- the episodic tasks (vqe.episodes: env=gym|mountaincar|cartpole|acrobot|pendulum) ---------
+# The task: its box and time limit; env=gym makes env.id, Pendulum takes env.n_actions torques.
+TASK_ENV_COMMON = ("env.name", "env.obs_low", "env.obs_high", "env.max_steps")
+TASK_ENV_BY_NAME = {"gym": ("env.id",), "pendulum": ("env.n_actions",)}
+TASK_LEARNER = ("learner.alpha", "learner.gamma", "learner.policy", "learner.q_init",
+                "learner.epsilon")  # epsilon-greedy only
+
+
+def task_reads(cfg: RunConfig) -> frozenset[str]:
+    """The keys an episodic task's trial (``vqe.agent.run_task_trial``) reads."""
+    kind = cfg.store.name
+    return frozenset((*RECORD_KEYS, *TASK_ENV_COMMON, *TASK_ENV_BY_NAME.get(cfg.env.name, ()),
+                      *TASK_LEARNER, *STORE_COMMON, *STORE_BY_KIND.get(kind, ())))
+
+
 def trial_reads(cfg: RunConfig) -> frozenset[str]:
-    """The keys ``vqe.trial.run_trial(cfg, k)`` reads (the tables above)."""
+    """The keys ``vqe.trial.run_trial(cfg, k)`` reads (the tables above; an episodic task:
+    :func:`task_reads`)."""
     world, kind = cfg.env.name, cfg.store.name
+    if world in TASKS:
+        return task_reads(cfg)
     keys = [*RECORD_KEYS, *ENV_COMMON, *ENV_BY_WORLD.get(world, ()), *LEARNER_COMMON,
             *LEARNER_BY_POLICY.get(cfg.learner.policy, ()), *STORE_COMMON,
             *STORE_BY_KIND.get(kind, ())]
@@ -153,11 +172,13 @@ def _choices(table: dict[str, tuple[str, ...]], key: str) -> list[str]:
 def readers(key: str) -> str:
     """Which configuration reads ``key`` (for a refusal message), e.g. ``store=vqe``."""
     stores = _choices(STORE_BY_KIND, key)
-    worlds = _choices(ENV_BY_WORLD, key)
+    worlds = _choices(ENV_BY_WORLD, key) + _choices(TASK_ENV_BY_NAME, key)
     if stores:
         return "store=" + "|".join(stores)
     if worlds:
         return "env=" + "|".join(worlds)
+    if key in TASK_ENV_COMMON:
+        return "env=" + "|".join(TASKS)
     policies = _choices(LEARNER_BY_POLICY, key)
     if policies:
         return "learner.policy=" + "|".join(policies)

@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from vqe.config import ADAPTIVE_STORES, LearnerConfig, RunConfig
+from vqe.config import ADAPTIVE_STORES, TASKS, LearnerConfig, RunConfig
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
@@ -138,7 +138,12 @@ def empty_episodes(n: int) -> dict[str, np.ndarray]:
 @declares(trial_reads)
 def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
     """Run every episode of one trial; raises MemoryBudgetError for a Q-Table, or a growing
-    store's next doubling, over ``store.memory_budget``."""
+    store's next doubling, over ``store.memory_budget``. An episodic task (``env=gym|
+    mountaincar|...``) runs ``vqe.agent.run_task_trial`` (vqe.episodes)."""
+    if cfg.env.name in TASKS:
+        from vqe.agent import run_task_trial
+
+        return run_task_trial(cfg, trial)
     runner = TrialRunner(cfg, trial)
     episodes = empty_episodes(cfg.budget.episodes)
     extra: dict[str, np.ndarray] = {}

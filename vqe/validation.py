@@ -38,6 +38,7 @@ from urllib.parse import urlsplit
 
 from vqe.config import (
     ADAPTIVE_STORES,
+    ALL_STORES,
     ARRANGEMENTS,
     BACKENDS,
     NEXT_FILTERS,
@@ -49,6 +50,8 @@ from vqe.config import (
     STORES,
     STV_POINTS,
     STV_SCOPES,
+    TASK_STORES,
+    TASKS,
     WORLDS,
     ConfigError,
     LauncherConfig,
@@ -103,6 +106,7 @@ _TYPES: dict[Any, tuple[Any, str]] = {
     str: (lambda v: isinstance(v, str), "a string"),
     bool: (lambda v: isinstance(v, bool), "true or false"),
     dict: (lambda v: isinstance(v, dict), "a mapping"),
+    list: (lambda v: isinstance(v, list), "a list"),
     Any: (lambda v: True, ""),
 }
 # integers with stricter bounds of their own (_check_run), so not the generic int64 message
@@ -114,6 +118,9 @@ def _field(key: str, hint: Any) -> tuple[str, Any, Any, Any]:
     if typing.get_origin(hint) is dict:
         args = typing.get_args(hint)
         return key, operator.attrgetter(key), dict, args[1] if len(args) == 2 else Any
+    if typing.get_origin(hint) is list:
+        args = typing.get_args(hint)
+        return key, operator.attrgetter(key), list, args[0] if args else Any
     return key, operator.attrgetter(key), hint, None
 
 
@@ -134,6 +141,9 @@ def _check_value(key: str, expected: Any, item: Any, value: Any) -> None:
     if kind is dict:
         for k, v in value.items():
             _check_value(f"{key}.{k}", Any if item is None else item, None, v)
+    elif kind is list:
+        for k, v in enumerate(value):
+            _check_value(f"{key}[{k}]", Any if item is None else item, None, v)
     elif kind is int or isinstance(value, numbers.Integral):  # numpy integers too
         if key not in _BOUNDED_INTS:
             _check(INT64_MIN <= value <= INT64_MAX, key,
@@ -148,8 +158,8 @@ def _check_names(cfg: RunConfig) -> None:
            "a name of letters, digits, '_', '.' and '-' that starts with a letter or digit, "
            "without '..', at most 200 characters (it names folders under results_dir)", name)
     _check(bool(cfg.results_dir), "results_dir", "a path (not empty)", cfg.results_dir)
-    _one_of(cfg.env.name, "env.name", WORLDS)
-    _one_of(cfg.store.name, "store.name", STORES)
+    _one_of(cfg.env.name, "env.name", (*WORLDS, *TASKS))
+    _one_of(cfg.store.name, "store.name", ALL_STORES)
     _one_of(cfg.store.arrangement, "store.arrangement", ARRANGEMENTS)
     _one_of(cfg.learner.policy, "learner.policy", POLICIES)
     a = cfg.store.adapt
@@ -159,8 +169,53 @@ def _check_names(cfg: RunConfig) -> None:
     _one_of(a.next_filter, "store.adapt.next_filter", NEXT_FILTERS)
 
 
+def _check_task_store(cfg: RunConfig) -> None:
+    """The store and the policy of an episodic task (vqe.episodes)."""
+    s = cfg.store
+    if s.name not in TASK_STORES:
+        raise ConfigError(f"store={s.name}: not available on the episodic tasks (env="
+                          f"{cfg.env.name}): allowed {' | '.join(TASK_STORES)} "
+                          "(docs/interpretations.md, \"Episodic tasks\")")
+    _check(cfg.learner.policy == "egreedy", "learner.policy",
+           f"egreedy on the episodic tasks (env={cfg.env.name})", cfg.learner.policy)
+
+
+def _check_task(cfg: RunConfig) -> None:
+    """An episodic task (env=gym|mountaincar|...): the env can be made and has a box, the
+    store and the policy run on tasks (vqe.tasks, vqe.episodes)."""
+    from vqe.tasks import task_of
+
+    e = cfg.env
+    _check(e.n_actions >= 2, "env.n_actions", ">= 2", e.n_actions)
+    _check(e.max_steps >= 0, "env.max_steps", ">= 0 (0: the task's time limit)", e.max_steps)
+    _check_task_store(cfg)
+    task_of(e)  # ConfigError naming env.id, env.obs_low, env.obs_high or env.max_steps
+
+
+def validate_task_settings(cfg: RunConfig, dim: int, n_actions: int) -> RunConfig:
+    """The store and learner groups of an agent built by hand (vqe.agent.Agent) on a space
+    of ``dim`` dimensions and ``n_actions`` actions: the checks of :func:`validate` that
+    concern them (ConfigError naming the key)."""
+    for key, get, expected, item in _FIELDS:
+        if key.startswith(("store.", "learner.")):
+            _check_value(key, expected, item, get(cfg))
+    _one_of(cfg.store.name, "store.name", ALL_STORES)
+    _one_of(cfg.store.arrangement, "store.arrangement", ARRANGEMENTS)
+    _check_task_store(cfg)
+    _check_store(cfg, dim)
+    _check_learner(cfg)
+    _check_memory(cfg, dim, n_actions)
+    return cfg
+
+
 def _check_env(cfg: RunConfig) -> None:
     e = cfg.env
+    if e.name in TASKS:
+        _check_task(cfg)
+        return
+    _check(cfg.store.name in STORES, "store.name", f"{' | '.join(STORES)} in env={e.name} "
+           "(store=tiles runs on the episodic tasks: env=gym|mountaincar|cartpole|acrobot|"
+           "pendulum)", cfg.store.name)
     _check(e.n_actions >= 2, "env.n_actions", ">= 2", e.n_actions)
     if e.name != "model2":
         _check(e.n_actions == 3, "env.n_actions", "3 for model1 and baitworld", e.n_actions)
@@ -184,16 +239,23 @@ def _check_env(cfg: RunConfig) -> None:
                "area must leave room for the agent)", e.bait_half)
 
 
-def _check_store(cfg: RunConfig) -> None:
+def _check_store(cfg: RunConfig, dim: int | None = None) -> None:
     s = cfg.store
     _check(s.n >= 1, "store.n", ">= 1", s.n)
+    _check(s.tilings >= 1, "store.tilings", ">= 1", s.tilings)
+    _check(s.table_size >= 1, "store.table_size", ">= 1", s.table_size)
+    if s.name == "tiles":
+        from vqe.stores.tiles import TILES_MAX_N
+
+        _check(s.n <= TILES_MAX_N, "store.n", f"<= {TILES_MAX_N} for store=tiles (tiles are "
+               "keyed by int16 coordinates)", s.n)
     if s.name == "qblock":
         _check(s.n <= QBLOCK_MAX_N, "store.n", f"<= {QBLOCK_MAX_N} for store=qblock (cells are "
                "keyed by int16 coordinates)", s.n)
     _check(s.radius > 0.0, "store.radius", "> 0", s.radius)
     _check(s.noise >= 0.0, "store.noise", ">= 0", s.noise)
     _check(s.memory_budget >= 1, "store.memory_budget", ">= 1 byte", s.memory_budget)
-    dim = obs_dim(cfg.env)
+    dim = env_dim(cfg.env) if dim is None else dim
     rotated = s.name == "vqe" and s.arrangement == "lattice" and s.angle % 360.0 != 0.0
     _check(not rotated or dim == 2, "store.angle", f"a multiple of 360 in env={cfg.env.name}'s "
            f"{dim} dimensions (a lattice is rotated in 2-D spaces only)", s.angle)
@@ -299,10 +361,19 @@ def validate_nn(nn: NNConfig) -> NNConfig:
     return nn
 
 
-def store_parts(cfg: RunConfig) -> list[tuple[int, str]]:
+def store_parts(cfg: RunConfig, dim: int | None = None,
+                n_actions: int | None = None) -> list[tuple[int, str]]:
     """(bytes, what they are, naming the key) of a store whose size follows from the
-    configuration alone; [] for the Q-Table and the growing stores (they refuse at run time)."""
-    s, dim, n_actions = cfg.store, obs_dim(cfg.env), cfg.env.n_actions
+    configuration alone; [] for the Q-Table and the growing stores (they refuse at run time).
+    ``dim`` / ``n_actions``: the space's, by default the configured env's."""
+    s = cfg.store
+    dim = env_dim(cfg.env) if dim is None else dim
+    n_actions = env_actions(cfg.env) if n_actions is None else n_actions
+    if s.name == "tiles":
+        from vqe.stores.tiles import tiles_bytes
+
+        return [(tiles_bytes(s.table_size, dim, n_actions),
+                 f"a table of store.table_size={s.table_size} rows")]
     if s.name == "vqe":
         count = s.n**dim
         return [(sites_bytes(count, dim, n_actions),
@@ -325,8 +396,27 @@ def store_parts(cfg: RunConfig) -> list[tuple[int, str]]:
     return parts
 
 
-def _check_memory(cfg: RunConfig) -> None:
-    parts = store_parts(cfg)
+def env_dim(env) -> int:
+    """Observation dimensions of a thesis world or an episodic task."""
+    if env.name in TASKS:
+        from vqe.tasks import task_of
+
+        return task_of(env).dim
+    return obs_dim(env)
+
+
+def env_actions(env) -> int:
+    """Actions of a thesis world (env.n_actions) or an episodic task (its Discrete space)."""
+    if env.name in TASKS:
+        from vqe.tasks import task_of
+
+        return task_of(env).n_actions
+    return env.n_actions
+
+
+def _check_memory(cfg: RunConfig, dim: int | None = None,
+                  n_actions: int | None = None) -> None:
+    parts = store_parts(cfg, dim, n_actions)
     need = sum(b for b, _ in parts)
     if need > cfg.store.memory_budget:
         most, what = max(parts)

@@ -101,8 +101,9 @@ PROVENANCE_NAMES = [f.name for f in PROVENANCE_FIELDS]
 RUN_CONTEXT_NAMES = ("seconds", *PROVENANCE_NAMES)
 
 # Every per-episode extra a trial can return (TrialResult.extra) and its type: the adaptive
-# stores (vqe.adapt.runner.AdaptiveRun.extra) and chapter 3's benchmark (vqe.nn.bench.run_trial,
-# its EXTRA_COLUMNS with the dtypes of its COLUMNS). tests/test_records_readers.py checks the
+# stores (vqe.adapt.runner.AdaptiveRun.extra), chapter 3's benchmark (vqe.nn.bench.run_trial,
+# its EXTRA_COLUMNS with the dtypes of its COLUMNS) and the episodic tasks
+# (vqe.episodes.EPISODE_EXTRAS). tests/test_records_readers.py checks the
 # real trials against this list; an undeclared extra is refused by trial_table.
 EXTRA_TYPES: dict[str, np.dtype] = {name: np.dtype(t) for name, t in {
     "added": np.int64,  # VQEs added during the episode
@@ -120,6 +121,11 @@ EXTRA_TYPES: dict[str, np.dtype] = {name: np.dtype(t) for name, t in {
     "peak_rss_bytes": np.int64,  # peak resident bytes during the build (-1: not measured)
     "n_queries": np.int64,  # queries per timing
     "repeats": np.int64,  # timing repeats run
+    # the episodic tasks (vqe.episodes; docs/gym.md)
+    "episode_return": np.float64,  # sum of the episode's rewards
+    "steps": np.int64,  # steps the episode took
+    "terminated": np.int8,  # 1: it ended in a terminal state; 0: truncated (time limit)
+    "clipped": np.int64,  # observations clipped to the observation box
 }.items()}
 
 RENAMED = {"seed": "sweep_seed", "budget.name": "budget"}

@@ -1,0 +1,280 @@
+"""``Agent``: tabular Q-learning over any of vqe's state-space partitions, on any Box-observation,
+Discrete-action environment, in the style of the field (``act``, ``update``, ``learn``).
+
+>>> import gymnasium as gym
+>>> from vqe.agent import Agent
+>>> env = gym.make("MountainCar-v0")
+>>> agent = Agent(env.observation_space, env.action_space, store="vqe", n=20,
+...               learner={"alpha": 0.1, "gamma": 0.99, "epsilon": 0.1}, seed=0)
+>>> table = agent.learn(env, episodes=2)          # one row per episode (pandas)
+>>> a = agent.act(obs); agent.update(obs, a, r, next_obs, terminated, truncated)
+
+Every store works in the unit box [0, 1]^D: an observation is clipped to the observation box
+(the space's bounds, or ``obs_low`` / ``obs_high`` where the space is unbounded) and scaled
+(vqe.tasks). The semantics of a step are vqe.episodes' (no bootstrap from a terminal state,
+bootstrap on truncation, epsilon-greedy with ties to the lowest action, the xoshiro256** stream
+of vqe.rng); each step is one compiled call (vqe.kernels.agent_step) on the packed agent
+(vqe.kernels.packing), so the agent's own cost per step is about 2 µs (bench case
+``gym_agent_overhead_us``). :func:`run_task_trial` is the sweep's trial on an episodic task
+(``env=gym|mountaincar|cartpole|acrobot|pendulum``): the env is made on the worker from its id.
+docs/gym.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from types import SimpleNamespace
+
+import numpy as np
+
+from vqe.config import LearnerConfig, RunConfig, StoreConfig
+from vqe.kernels.agent_step import (
+    DONE,
+    MODE_BEGIN,
+    MODE_SET,
+    MODE_STEP,
+    MODE_UPDATE,
+    NEED_ROOM,
+    agent_step,
+)
+from vqe.kernels.packing import AGENT_ACTION, AGENT_CLIPPED, iview, pack, rng_state, unpack
+from vqe.kernels.rng import fill_uniform
+from vqe.result import Snapshot, TrialResult
+from vqe.rng import splitmix64_state
+from vqe.seeding import STREAM_KERNEL, episode_seed, setup_rng, stream_seed, trial_seed
+from vqe.stores.build import grow, snapshot
+from vqe.stores.tiles import KIND_TILES, tiles_snapshot, tiles_store
+
+
+def build_task_store(cfg: RunConfig, dim: int, n_actions: int, setup: np.random.Generator):
+    """The configured store over the unit box [0, 1]^dim, before any Q value is drawn (the
+    VQE arrangement's random draws from ``setup``): ``vqe.trial.build_store``'s, or tiles."""
+    from vqe.trial import build_store
+
+    s = cfg.store
+    if s.name == "tiles":
+        return tiles_store(s.n, s.tilings, s.table_size, dim, n_actions, cfg.learner.q_init)
+    unit = SimpleNamespace(obs_low=np.zeros(dim), obs_high=np.ones(dim), n_actions=n_actions)
+    return build_store(cfg, unit, setup)
+
+
+def _config(value, cls, **extra):
+    """A StoreConfig / LearnerConfig from an instance, a mapping, or (store) a name."""
+    if isinstance(value, cls):
+        return dataclasses.replace(value, **extra)
+    if isinstance(value, str):
+        return cls(name=value, **extra)
+    return cls(**{**(value or {}), **extra})
+
+
+def space_box(observation_space, obs_low=None, obs_high=None) -> tuple[np.ndarray, np.ndarray]:
+    """The observation box (float64) of a 1-D Box space, ``obs_low`` / ``obs_high`` where
+    given (ValueError naming them where the space is unbounded and they are not)."""
+    from gymnasium import spaces
+
+    if not (isinstance(observation_space, spaces.Box) and len(observation_space.shape) == 1):
+        raise ValueError(f"observation_space: {observation_space} is not a 1-D Box")
+    low = observation_space.low.astype(np.float64)
+    high = observation_space.high.astype(np.float64)
+    if obs_low is not None:
+        low = np.asarray(obs_low, np.float64).reshape(low.shape)
+    if obs_high is not None:
+        high = np.asarray(obs_high, np.float64).reshape(high.shape)
+    if not (np.isfinite(low).all() and np.isfinite(high).all()):
+        raise ValueError("obs_low / obs_high: the observation space is unbounded in dimension(s) "
+                         f"{np.flatnonzero(~(np.isfinite(low) & np.isfinite(high))).tolist()}: "
+                         "give finite obs_low and obs_high")
+    if not (low < high).all():
+        raise ValueError("obs_high: must be above obs_low in every dimension")
+    return low, high
+
+
+class Agent:
+    """Q-learning over a partition of the observation box (``store``: lattice | qblock | vqe |
+    radius | tiles, with its settings as keywords: ``n``, ``arrangement``, ``radius``,
+    ``tilings``, ...: vqe.config.StoreConfig) for Discrete actions. ``learner``: alpha, gamma,
+    epsilon, q_init (vqe.config.LearnerConfig; epsilon-greedy). ``seed``: the 64-bit seed of
+    the agent's streams (a trial's derived seed, vqe.seeding): the store's set-up and the
+    xoshiro256** stream of Q values and actions; ``learn`` resets episode k of the agent's
+    life with ``episode_seed(seed, k)``."""
+
+    def __init__(self, observation_space, action_space, store: str | StoreConfig | dict = "vqe",
+                 learner: LearnerConfig | dict | None = None, seed: int = 0, obs_low=None,
+                 obs_high=None, **store_settings):
+        from gymnasium import spaces
+
+        if not isinstance(action_space, spaces.Discrete):
+            raise ValueError(f"action_space: {action_space} is not Discrete")
+        low, high = space_box(observation_space, obs_low, obs_high)
+        cfg = RunConfig(store=_config(store, StoreConfig, **store_settings),
+                        learner=_config(learner, LearnerConfig))
+        from vqe.validation import validate_task_settings
+
+        validate_task_settings(cfg, low.shape[0], int(action_space.n))
+        self._setup(cfg, low, high, int(action_space.n), int(action_space.start), seed)
+
+    @classmethod
+    def from_config(cls, cfg: RunConfig, task, seed: int) -> Agent:
+        """The agent of a trial on a task (vqe.tasks.Task) with the trial's derived seed."""
+        agent = cls.__new__(cls)
+        agent._setup(cfg, task.obs_low, task.obs_high, task.n_actions, task.action_start, seed)
+        return agent
+
+    def _setup(self, cfg: RunConfig, low, high, n_actions: int, action_start: int,
+               seed: int) -> None:
+        self.cfg, self.seed = cfg, int(seed)
+        self.obs_low, self.obs_high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        self.n_actions, self.action_start = n_actions, action_start
+        self.episodes_done = 0
+        setup = setup_rng(self.seed)
+        st = build_task_store(cfg, self.obs_low.shape[0], n_actions, setup)
+        rng = splitmix64_state(stream_seed(self.seed, STREAM_KERNEL))
+        fill_uniform(rng, st.q[: int(st.count[0])], cfg.learner.q_init)
+        self._template = st
+        lr = cfg.learner
+        self._learner = (lr.alpha, lr.gamma, lr.epsilon)
+        self._tilings = cfg.store.tilings if st.kind == KIND_TILES else 0
+        self._f, self._i = pack(st, self._learner, self.obs_low, self.obs_high, rng,
+                                self._tilings)
+        self._agent = iview(self._i, "agent")
+        self._last_obs = None
+
+    # ---- the fast path (vqe.episodes.run_episode drives it)
+    @property
+    def clipped(self) -> int:
+        """Observations clipped to the box since the last ``begin``."""
+        return int(self._agent[AGENT_CLIPPED])
+
+    def _call(self, obs, reward, terminated, truncated, mode, action=0) -> int:
+        if type(obs) is not np.ndarray:
+            obs = np.asarray(obs, np.float64)
+        a = agent_step(self._f, self._i, obs, reward, terminated, truncated, mode, action)
+        if a == NEED_ROOM:
+            self._grow()
+            a = agent_step(self._f, self._i, obs, reward, terminated, truncated, mode, action)
+            if a == NEED_ROOM:
+                raise RuntimeError("the store did not grow")
+        return a
+
+    def begin(self, obs) -> int:
+        """The first observation of an episode: its rows, the first action."""
+        self._agent[AGENT_CLIPPED] = 0
+        return self._call(obs, 0.0, False, False, MODE_BEGIN)
+
+    def step(self, obs, reward: float, terminated: bool, truncated: bool) -> int:
+        """The step's observation: update, then the next action (DONE, -1, when the episode
+        ended)."""
+        return self._call(obs, reward, terminated, truncated, MODE_STEP)
+
+    def _grow(self) -> None:
+        st = grow(unpack(self._f, self._i, self._template), self.cfg.store.memory_budget)
+        rows = iview(self._i, "rows").copy()
+        f, i = pack(st, self._learner, self.obs_low, self.obs_high, rng_state(self._i),
+                    self._tilings, agent=self._agent.copy())
+        iview(i, "rows")[:] = rows
+        self._template, self._f, self._i = st, f, i
+        self._agent = iview(i, "agent")
+
+    # ---- the field's API
+    def act(self, obs) -> int:
+        """Observe ``obs`` (creating its rows where the store does) and choose an action
+        (epsilon-greedy)."""
+        a = self._call(obs, 0.0, False, False, MODE_BEGIN)
+        self._last_obs = obs
+        return a + self.action_start
+
+    def update(self, obs, action: int, reward: float, next_obs, terminated: bool,
+               truncated: bool = False) -> None:
+        """Q-learning update of (obs, action) towards ``reward + gamma max_b Q(next_obs, b)``
+        (``reward`` alone when terminated). After ``a = act(obs)`` this is the fast path's
+        step, draw for draw; for another (obs, action) the rows of obs are looked up first."""
+        action = int(action) - self.action_start
+        if obs is not self._last_obs or action != int(self._agent[AGENT_ACTION]):
+            self._call(obs, 0.0, False, False, MODE_SET, action)
+        self._call(next_obs, float(reward), bool(terminated), bool(truncated), MODE_UPDATE)
+        self._last_obs = None
+
+    def learn(self, env, episodes: int, max_steps: int | None = None):
+        """Run ``episodes`` episodes on ``env`` (vqe.episodes.run_episode): episode k of the
+        agent's life resets with ``episode_seed(seed, k)``; an episode ends when it terminates,
+        is truncated, or after ``max_steps`` steps (default: the env's time limit, else
+        unlimited). Returns a pandas DataFrame, one row per episode: episode,
+        episode_return, steps, terminated, clipped, rewards, n_states."""
+        import pandas as pd
+
+        from vqe.episodes import run_episode
+
+        if max_steps is None:
+            spec = getattr(env, "spec", None)
+            max_steps = getattr(spec, "max_episode_steps", None) or np.iinfo(np.int64).max
+        rows = []
+        for _ in range(episodes):
+            k = self.episodes_done
+            rec = run_episode(self, env, episode_seed(self.seed, k), max_steps,
+                              self.action_start)
+            self.episodes_done += 1
+            rows.append({"episode": k, **rec, "n_states": self.n_states})
+        return pd.DataFrame(rows)
+
+    # ---- what it holds
+    def store_arrays(self):
+        """The store as a vqe.kernels.stores.StoreArrays (copies; unit-box coordinates)."""
+        return unpack(self._f, self._i, self._template)
+
+    @property
+    def n_states(self) -> int:
+        """Rows the store holds."""
+        return int(iview(self._i, "count")[0])
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the packed agent."""
+        return int(self._f.nbytes + self._i.nbytes)
+
+    def snapshot(self) -> Snapshot:
+        """The store's final state (docs/model.md §10) in observation units: sites (cell or
+        tile centres for the lattice stores and tiles), Q rows, visits."""
+        st = self.store_arrays()
+        unit = np.zeros(st.lo.shape[0]), np.ones(st.lo.shape[0])
+        snap = tiles_snapshot(st, *unit) if st.kind == KIND_TILES else snapshot(st, *unit)
+        snap.sites = self.obs_low + snap.sites * (self.obs_high - self.obs_low)
+        snap.obs_low, snap.obs_high = self.obs_low.copy(), self.obs_high.copy()
+        return snap
+
+    def partition_figure(self, ax=None, resolution: int = 300):
+        """The partition of a 2-D observation box coloured by greedy action (the thesis's
+        partition pictures, vqe.pipelines.partition); returns the matplotlib Figure."""
+        import matplotlib.pyplot as plt
+
+        from vqe.pipelines.partition import draw
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.5, 5))
+        draw(ax, self.snapshot().arrays(), env_name="task", resolution=resolution)
+        return ax.figure
+
+
+def run_task_trial(cfg: RunConfig, trial: int, env=None) -> TrialResult:
+    """One trial of an episodic task (vqe.episodes): the env made from the task's id (or the
+    given one), ``budget.episodes`` episodes, per-episode records with the extras
+    episode_return, steps, terminated, clipped."""
+    from vqe.episodes import run_episodes
+    from vqe.tasks import make_env, task_of
+    from vqe.validation import validate
+
+    validate(cfg)
+    task = task_of(cfg.env)
+    seed = trial_seed(cfg.seed, trial)
+    agent = Agent.from_config(cfg, task, seed)
+    env = make_env(task) if env is None else env
+    try:
+        cols, extra = run_episodes(agent, env, task, seed, cfg.budget.episodes,
+                                   n_states=lambda: agent.n_states,
+                                   store_bytes=lambda: agent.nbytes)
+    finally:
+        env.close()
+    return TrialResult(trial=trial, seed=seed, episodes=cols, snapshot=agent.snapshot(),
+                       extra=extra)
+
+
+__all__ = ["DONE", "Agent", "build_task_store", "run_task_trial", "space_box"]
