@@ -6,6 +6,8 @@
 - the adaptive stores against their fixed references, ``ADAPTIVE_REPEATS`` rounds
   (:mod:`benchmarks.adaptive`),
 - the sweep driver's overhead (:mod:`benchmarks.sweep_overhead`),
+- the generic Gymnasium path's agent cost per step on a no-op env (:mod:`benchmarks.gym_agent`,
+  ``gym_agent_overhead_us``),
 
 (``--only``: those turn-loop cases and nothing else) and replaces the file with the new run,
 keeping what people wrote in it: ``notes`` (how to read the numbers on this machine) as they
@@ -27,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks import adaptive, sweep_overhead, turns
+from benchmarks import adaptive, gym_agent, sweep_overhead, turns
 
 # rounds of the adaptive cases (0.1-0.4 s a trial): their ratios are the target, and a median
 # of 3 moved by +-0.05 from run to run on this machine
@@ -68,6 +70,8 @@ def summary(run: dict) -> dict:
     if "sweep" in run:
         out["sweep_overhead"] = run["sweep"]["ratio"]
         out["steal_fraction"] = run["sweep"].get("steal_fraction")
+    if "gym_agent_overhead_us" in run:
+        out["gym_agent_overhead_us"] = run["gym_agent_overhead_us"]
     return out
 
 
@@ -129,6 +133,10 @@ def run_all(repeats: int, only: set[str] | None) -> dict:
     print(f"sweep overhead     {result['sweep_overhead']} (without the VM's steal time, "
           f"{result['sweep']['steal_fraction']} of the cores: "
           f"{result['sweep']['ratio_without_steal']})", flush=True)
+    result["gym_agent"] = gym_agent.measure()
+    result["gym_agent_overhead_us"] = result["gym_agent"]["gym_agent_overhead_us"]
+    print(f"gym agent overhead {result['gym_agent_overhead_us']:8.3f} us/step (CPU time, no-op "
+          "env; target <= 2)", flush=True)
     return result
 
 

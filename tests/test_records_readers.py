@@ -172,5 +172,8 @@ def test_the_trials_extras_are_the_declared_ones():
     cfg.budget.episodes, cfg.budget.turns = 1, 300
     adaptive = {k: v.dtype for k, v in run_trial(cfg, 0).extra.items()}
     bench = {k: np.dtype(COLUMNS[k]) for k in EXTRA_COLUMNS}
-    assert adaptive.keys() | bench.keys() == EXTRA_TYPES.keys()
-    assert {**adaptive, **bench} == EXTRA_TYPES
+    task_cfg = RunConfig()
+    task_cfg.env.name, task_cfg.budget.episodes = "mountaincar", 1
+    task = {k: v.dtype for k, v in run_trial(task_cfg, 0).extra.items()}
+    assert adaptive.keys() | bench.keys() | task.keys() == EXTRA_TYPES.keys()
+    assert {**adaptive, **bench, **task} == EXTRA_TYPES
