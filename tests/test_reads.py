@@ -241,3 +241,29 @@ def test_readers_say_which_configuration_reads_a_key():
     assert readers("store.adapt.blocks") == "store=addition|integration with env=model2"
     assert "ch3_nn" in readers("nn.method")
     assert readers("store.adapt.magnification") == "no trial"
+
+
+TASK_CASES = [("mountaincar", s, {}) for s in C.TASK_STORES] + [
+    ("pendulum", "qblock", {"n_actions": 3}),
+    ("gym", "vqe", {"id": "CartPole-v1", "obs_low": [-2.4, -3.0, -0.21, -3.5],
+                    "obs_high": [2.4, 3.0, 0.21, 3.5]})]
+
+
+@pytest.mark.parametrize(("task", "store", "env"), TASK_CASES,
+                         ids=[f"{t}-{s}" for t, s, _ in TASK_CASES])
+def test_every_key_a_task_trial_reads_is_declared(task, store, env):
+    """The episodic tasks (vqe.agent.run_task_trial): the traced reads are declared, and
+    the keys a thesis world reads (env.arena, learner.temperature, store.adapt.*) are not."""
+    cfg = RunConfig(env=C.EnvConfig(name=task, max_steps=40, **env),
+                    store=C.StoreConfig(name=store, n=3, radius=0.2, tilings=2,
+                                        table_size=64),
+                    budget=C.BudgetConfig(episodes=2, turns=10))
+    declared = read_keys(cfg)
+    with Tracer() as t:
+        run_trial(cfg, 0)
+    assert {"env.max_steps", "learner.alpha", "store.name"} <= t.reads <= declared, \
+        sorted(t.reads - declared)
+    assert not {"env.arena", "env.step", "learner.temperature", "store.adapt.temp_n",
+                "store.angle" if store != "vqe" else "store.radius"} & declared
+    assert ("env.id" in declared) == (task == "gym")
+    assert ("env.n_actions" in declared) == (task == "pendulum")

@@ -241,16 +241,68 @@ class Agent:
         snap.obs_low, snap.obs_high = self.obs_low.copy(), self.obs_high.copy()
         return snap
 
-    def partition_figure(self, ax=None, resolution: int = 300):
+    def greedy_q(self, points) -> np.ndarray:
+        """Q values (k, A) at observation points (k, D) without changing the agent (a row a
+        point would create reads as zeros)."""
+        st = self.store_arrays()
+        u = (np.clip(points, self.obs_low, self.obs_high) - self.obs_low) / (
+            self.obs_high - self.obs_low)
+        if st.kind != KIND_TILES:
+            probe = Agent.__new__(Agent)
+            probe.__dict__.update(self.__dict__)
+            probe._f, probe._i = self._f.copy(), self._i.copy()
+            probe._agent = iview(probe._i, "agent")
+            count = self.n_states
+            out = np.zeros((len(u), self.n_actions))
+            for k, x in enumerate(points):
+                probe._call(np.asarray(x, np.float64), 0.0, False, False, MODE_SET, 0)
+                row = int(iview(probe._i, "rows")[0])
+                if row < count:
+                    out[k] = st.q[row]
+            return out
+        from vqe.stores.tiles import key_hash, tile_keys
+
+        count, tilings, size = self.n_states, self._tilings, int(st.params[3])
+        iht = {tuple(int(c) for c in key): row for row, key in enumerate(st.keys[:count])}
+        out = np.zeros((len(u), self.n_actions))
+        for k, x in enumerate(u):
+            for key in tile_keys(x, int(st.n[0]), tilings):
+                row = iht.get(key)
+                if row is None and count == size:
+                    row = key_hash(key) % size
+                if row is not None:
+                    out[k] += st.q[row]
+        return out
+
+    def partition_figure(self, ax=None, resolution: int = 300, labels=("observation 0",
+                                                                        "observation 1")):
         """The partition of a 2-D observation box coloured by greedy action (the thesis's
-        partition pictures, vqe.pipelines.partition); returns the matplotlib Figure."""
+        partition pictures, vqe.pipelines.partition: cells and sites); tile coding has no
+        cells, so its picture is the greedy action of Q on a grid of ``resolution`` / 2 per
+        side. Returns the matplotlib Figure."""
         import matplotlib.pyplot as plt
 
+        from vqe.pipelines import figures
         from vqe.pipelines.partition import draw
 
         if ax is None:
             _, ax = plt.subplots(figsize=(6.5, 5))
-        draw(ax, self.snapshot().arrays(), env_name="task", resolution=resolution)
+        if self._tilings:
+            side = max(2, resolution // 2)
+            lo, hi = self.obs_low, self.obs_high
+            g = [lo[d] + (np.arange(side) + 0.5) * (hi[d] - lo[d]) / side for d in (0, 1)]
+            xx, yy = np.meshgrid(*g)
+            act = self.greedy_q(np.column_stack([xx.ravel(), yy.ravel()])).argmax(axis=1)
+            colours = np.array([plt.matplotlib.colors.to_rgb(
+                figures.ACTION_COLOURS[a % len(figures.ACTION_COLOURS)])
+                for a in range(self.n_actions)])
+            ax.imshow(colours[act.reshape(side, side)], origin="lower", aspect="auto",
+                      extent=(lo[0], hi[0], lo[1], hi[1]), interpolation="nearest")
+        else:
+            draw(ax, self.snapshot().arrays(), env_name="task", resolution=resolution)
+            ax.set_aspect("auto")
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
         return ax.figure
 
 

@@ -81,9 +81,12 @@ def changed_fraction(a: dict, b: dict, resolution: int = 200) -> float:
 
 
 def action_labels(env_name: str, n_actions: int, action_angle: float = 0.0) -> list[str]:
-    """Legend text of each action: Model I by name, Model II by direction."""
+    """Legend text of each action: Model I by name, Model II by direction, an episodic task
+    (any other name) by number."""
     if env_name in ("model1", "baitworld") and n_actions == 3:
         return list(MODEL1_ACTIONS)
+    if env_name not in ("model2", ""):
+        return [f"action {k}" for k in range(n_actions)]
     return [f"action {k}: {round((action_angle + 360.0 * k / n_actions) % 360, 1):g} deg"
             for k in range(n_actions)]
 
