@@ -9,7 +9,7 @@ import synthetic
 from nbclient import NotebookClient
 
 NOTEBOOKS = Path(__file__).resolve().parents[1] / "notebooks"
-NAMES = ("explore_records.ipynb", "partitions.ipynb")
+NAMES = ("explore_records.ipynb", "partitions.ipynb", "agent_on_your_env.ipynb")
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +38,7 @@ def results(tmp_path_factory):
 def test_notebook_executes(results, name, monkeypatch, tmp_path):
     monkeypatch.setenv("VQE_RESULTS", str(results))
     monkeypatch.setenv("VQE_FIGURES", str(tmp_path / "figures"))
+    monkeypatch.setenv("VQE_NB_EPISODES", "15")  # agent_on_your_env: a few episodes
     nb = nbformat.read(NOTEBOOKS / name, as_version=4)
     NotebookClient(nb, timeout=300, kernel_name="python3",
                    resources={"metadata": {"path": str(NOTEBOOKS)}}).execute()

@@ -275,7 +275,8 @@ class Agent:
         return out
 
     def partition_figure(self, ax=None, resolution: int = 300, labels=("observation 0",
-                                                                        "observation 1")):
+                                                                        "observation 1"),
+                         legend: bool = True):
         """The partition of a 2-D observation box coloured by greedy action (the thesis's
         partition pictures, vqe.pipelines.partition: cells and sites); tile coding has no
         cells, so its picture is the greedy action of Q on a grid of ``resolution`` / 2 per
@@ -298,8 +299,16 @@ class Agent:
                 for a in range(self.n_actions)])
             ax.imshow(colours[act.reshape(side, side)], origin="lower", aspect="auto",
                       extent=(lo[0], hi[0], lo[1], hi[1]), interpolation="nearest")
+            if legend:
+                from matplotlib.patches import Patch
+
+                ax.legend(handles=[Patch(facecolor=colours[a], label=f"action {a}")
+                                   for a in sorted(set(act.tolist()))], loc="upper left",
+                          bbox_to_anchor=(1.02, 1.0), frameon=False, title="greedy action",
+                          title_fontsize=8)
         else:
-            draw(ax, self.snapshot().arrays(), env_name="task", resolution=resolution)
+            draw(ax, self.snapshot().arrays(), env_name="task", resolution=resolution,
+                 legend=legend)
             ax.set_aspect("auto")
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])
