@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from vqe.agent import Agent, run_task_trial
 from vqe.config import BudgetConfig, ConfigError, EnvConfig, LearnerConfig, RunConfig, StoreConfig
-from vqe.episodes import EPISODE_EXTRAS, run_episode, run_reference_trial
+from vqe.episodes import EPISODE_EXTRAS, run_reference_trial
 from vqe.seeding import episode_seed
 from vqe.tasks import task_of
 from vqe.validation import validate
