@@ -10,6 +10,8 @@ header: |
   ... narrowed / extended:             vqe -m experiment=ch5_m2_noise store.n=10,20
   ... with another Hydra sweeper:      ... hydra/sweeper=optuna (docs/sweeps.md)
   ... on a Dask cluster:               ... launcher.backend=dask launcher.address=tcp://HOST:8786
+  A Gymnasium task (docs/gym.md):      vqe env=mountaincar store=tiles budget.episodes=500
+  ... any registered id:               vqe env=gym env.id=CartPole-v1 env.obs_low=[...] env.obs_high=[...]
   Records: <results_dir>/runs (Parquet), snapshots/, mlflow.db (make ui).
   Exit status: 0 ok; 1 some trials failed (recorded); 2 configuration error (nothing written);
     3 the machine is not usable (results_dir not a writable folder, disk full, no Dask scheduler
