@@ -13,6 +13,7 @@ from gymnasium import spaces
 from vqe.agent import Agent, run_task_trial
 from vqe.config import BudgetConfig, ConfigError, EnvConfig, LearnerConfig, RunConfig, StoreConfig
 from vqe.episodes import EPISODE_EXTRAS, run_reference_trial
+from vqe.kernels.packing import iview
 from vqe.seeding import episode_seed
 from vqe.tasks import task_of
 from vqe.validation import validate
@@ -245,3 +246,33 @@ def test_stores_and_policies_that_do_not_run_on_tasks_are_refused():
     with pytest.raises(ConfigError, match="store.memory_budget"):
         validate(RunConfig(env=EnvConfig(name="acrobot"),
                            store=StoreConfig(name="vqe", n=40, memory_budget=10**6)))
+
+
+@pytest.mark.parametrize(("store", "kw"), [("radius", {"radius": 0.05}),
+                                           ("qblock", {"n": 9}), ("tiles", {})])
+def test_greedy_q_reads_the_store_without_changing_it(store, kw):
+    env = gym.make("vqe/MountainCar-v0", max_episode_steps=100)
+    agent = Agent(env.observation_space, env.action_space, store=store, seed=2, **kw)
+    agent.learn(env, episodes=2)
+    before = agent.store_arrays()
+    # the observations of a fresh episode: each one's Q as the agent's own step reads it
+    obs_seen, q_seen = [], []
+    obs, _ = env.reset(seed=99)
+    probe = Agent(env.observation_space, env.action_space, store=store, seed=2, **kw)
+    probe.learn(env, episodes=2)
+    count = probe.n_states
+    for _ in range(30):
+        a = probe.act(obs)
+        if store == "radius" and probe.n_states > count:
+            break  # a new site: later lookups of the probe may find it
+        st = probe.store_arrays()
+        rows = iview(probe._i, "rows")[: probe._tilings or 1]
+        q_seen.append(sum(st.q[r] if r < count else np.zeros(3) for r in rows))
+        obs_seen.append(obs.astype(np.float64))
+        obs, *_ = env.step(a)
+    got = agent.greedy_q(np.array(obs_seen))
+    after = agent.store_arrays()
+    assert agent.n_states == int(before.count[0]) and np.array_equal(before.q, after.q)
+    known = np.array([g.any() for g in got])
+    assert known.sum() >= 5
+    assert np.allclose(got[known], np.array(q_seen)[known], rtol=0, atol=1e-12)

@@ -42,6 +42,7 @@ from vqe.kernels.rng import fill_uniform
 from vqe.result import Snapshot, TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_KERNEL, episode_seed, setup_rng, stream_seed, trial_seed
+from vqe.kernels.stores import KIND_RADIUS
 from vqe.stores.build import grow, snapshot
 from vqe.stores.tiles import KIND_TILES, tiles_snapshot, tiles_store
 
@@ -92,7 +93,8 @@ def space_box(observation_space, obs_low=None, obs_high=None) -> tuple[np.ndarra
 class Agent:
     """Q-learning over a partition of the observation box (``store``: lattice | qblock | vqe |
     radius | tiles, with its settings as keywords: ``n``, ``arrangement``, ``radius``,
-    ``tilings``, ...: vqe.config.StoreConfig) for Discrete actions. ``learner``: alpha, gamma,
+    ``tilings``, ...: vqe.config.StoreConfig, ``store="tiles"`` with n = 8 unless given, as
+    ``store=tiles`` on the command line) for Discrete actions. ``learner``: alpha, gamma,
     epsilon, q_init (vqe.config.LearnerConfig; epsilon-greedy). ``seed``: the 64-bit seed of
     the agent's streams (a trial's derived seed, vqe.seeding): the store's set-up and the
     xoshiro256** stream of Q values and actions; ``learn`` resets episode k of the agent's
@@ -106,6 +108,8 @@ class Agent:
         if not isinstance(action_space, spaces.Discrete):
             raise ValueError(f"action_space: {action_space} is not Discrete")
         low, high = space_box(observation_space, obs_low, obs_high)
+        if store == "tiles" and "n" not in store_settings:
+            store_settings["n"] = 8  # conf/store/tiles.yaml's: 8 tiles a dimension
         cfg = RunConfig(store=_config(store, StoreConfig, **store_settings),
                         learner=_config(learner, LearnerConfig))
         from vqe.validation import validate_task_settings
@@ -242,36 +246,45 @@ class Agent:
         return snap
 
     def greedy_q(self, points) -> np.ndarray:
-        """Q values (k, A) at observation points (k, D) without changing the agent (a row a
-        point would create reads as zeros)."""
+        """Q values (k, A) at observation points (k, D), without changing the agent: a point
+        the store holds no row for (a Q-Block cell never visited, no radius site within the
+        radius, a tile never seen while the table had room) reads as zeros."""
         st = self.store_arrays()
+        points = np.asarray(points, np.float64)
         u = (np.clip(points, self.obs_low, self.obs_high) - self.obs_low) / (
             self.obs_high - self.obs_low)
-        if st.kind != KIND_TILES:
-            probe = Agent.__new__(Agent)
-            probe.__dict__.update(self.__dict__)
-            probe._f, probe._i = self._f.copy(), self._i.copy()
-            probe._agent = iview(probe._i, "agent")
-            count = self.n_states
-            out = np.zeros((len(u), self.n_actions))
-            for k, x in enumerate(points):
-                probe._call(np.asarray(x, np.float64), 0.0, False, False, MODE_SET, 0)
-                row = int(iview(probe._i, "rows")[0])
-                if row < count:
-                    out[k] = st.q[row]
-            return out
-        from vqe.stores.tiles import key_hash, tile_keys
-
-        count, tilings, size = self.n_states, self._tilings, int(st.params[3])
-        iht = {tuple(int(c) for c in key): row for row, key in enumerate(st.keys[:count])}
+        count = self.n_states
         out = np.zeros((len(u), self.n_actions))
-        for k, x in enumerate(u):
-            for key in tile_keys(x, int(st.n[0]), tilings):
-                row = iht.get(key)
-                if row is None and count == size:
-                    row = key_hash(key) % size
-                if row is not None:
-                    out[k] += st.q[row]
+        if st.kind == KIND_TILES:
+            from vqe.stores.tiles import key_hash, tile_keys
+
+            size = int(st.params[3])
+            iht = {tuple(int(c) for c in key): row for row, key in enumerate(st.keys[:count])}
+            for k, x in enumerate(u):
+                for key in tile_keys(x, int(st.n[0]), self._tilings):
+                    row = iht.get(key)
+                    if row is None and count == size:
+                        row = key_hash(key) % size
+                    if row is not None:
+                        out[k] += st.q[row]
+            return out
+        if st.kind == KIND_RADIUS:  # the nearest site within the radius (ties: lowest index)
+            sites = st.sites[:count]
+            for at in range(0, len(u), 1024):
+                d2 = ((u[at: at + 1024, None, :] - sites[None]) ** 2).sum(axis=2)
+                near = d2.argmin(axis=1)
+                hit = d2[np.arange(len(near)), near] <= st.params[0]
+                out[at: at + 1024][hit] = st.q[near[hit]]
+            return out
+        probe = Agent.__new__(Agent)  # a copy: a Q-Block lookup would create a row
+        probe.__dict__.update(self.__dict__)
+        probe._f, probe._i = self._f.copy(), self._i.copy()
+        probe._agent = iview(probe._i, "agent")
+        for k, x in enumerate(points):
+            probe._call(x, 0.0, False, False, MODE_SET, 0)
+            row = int(iview(probe._i, "rows")[0])
+            if row < count:
+                out[k] = st.q[row]
         return out
 
     def partition_figure(self, ax=None, resolution: int = 300, labels=("observation 0",
@@ -327,13 +340,15 @@ def run_task_trial(cfg: RunConfig, trial: int, env=None) -> TrialResult:
     task = task_of(cfg.env)
     seed = trial_seed(cfg.seed, trial)
     agent = Agent.from_config(cfg, task, seed)
-    env = make_env(task) if env is None else env
+    made = env is None
+    env = make_env(task) if made else env
     try:
         cols, extra = run_episodes(agent, env, task, seed, cfg.budget.episodes,
                                    n_states=lambda: agent.n_states,
                                    store_bytes=lambda: agent.nbytes)
     finally:
-        env.close()
+        if made:
+            env.close()
     return TrialResult(trial=trial, seed=seed, episodes=cols, snapshot=agent.snapshot(),
                        extra=extra)
 
