@@ -39,10 +39,10 @@ from vqe.kernels.agent_step import (
 )
 from vqe.kernels.packing import AGENT_ACTION, AGENT_CLIPPED, iview, pack, rng_state, unpack
 from vqe.kernels.rng import fill_uniform
+from vqe.kernels.stores import KIND_RADIUS
 from vqe.result import Snapshot, TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_KERNEL, episode_seed, setup_rng, stream_seed, trial_seed
-from vqe.kernels.stores import KIND_RADIUS
 from vqe.stores.build import grow, snapshot
 from vqe.stores.tiles import KIND_TILES, tiles_snapshot, tiles_store
 
