@@ -17,8 +17,12 @@ is a :class:`vqe.config.ConfigError` of one line naming the key, its value and w
 4. keys that depend on each other: ``store.angle`` rotates 2-D spaces only, a reward area must
    leave room for the agent's start (else relocation never ends), Q-Block's int16 keys;
 5. memory: a store whose bytes follow from the configuration alone (VQE sets, the adaptive
-   stores) within ``store.memory_budget`` (``vqe.stores.memory``; the Q-Table and the
-   growing stores refuse at run time instead, as a recorded result).
+   stores, tile coding) within ``store.memory_budget`` (``vqe.stores.memory``; the Q-Table
+   and the growing stores refuse at run time instead, as a recorded result);
+6. an episodic task (``env=gym|mountaincar|...``): its env can be made from its id, has a
+   1-D Box observation space with a finite box and Discrete actions (``vqe.tasks.task_of``),
+   a time limit, a store and a policy that run on tasks (``store=tiles`` on tasks only).
+   :func:`validate_task_settings` checks an agent built by hand (``vqe.agent.Agent``).
 
 :func:`validate_sweep` checks what all points of one sweep must share (results_dir, ...).
 """
