@@ -1,4 +1,5 @@
-"""Episodic Q-learning on a task: the semantics, in one place, with a plain reference.
+"""Episodic Q-learning on a task: the semantics, in one place, with a plain reference
+(docs/model.md §13).
 
 Every path that learns on an episodic task (``env=gym|mountaincar|cartpole|acrobot|pendulum``)
 computes exactly what this module's plain-Python reference computes, bit for bit:

@@ -13,7 +13,7 @@ Gymnasium space, and for CartPole's unbounded velocities ±3.0 m/s and ±3.5 rad
 ``vqe.worlds.classic.cartpole.VELOCITY_BOUNDS``), or the space's bounds of a Gymnasium id (an
 unbounded dimension needs ``env.obs_low`` / ``env.obs_high``). Every store partitions the unit
 box [0, 1]^D: an observation is clipped to the box (and counted) and scaled,
-:func:`unit_observation`, the reference of vqe.episodes. docs/gym.md.
+:func:`unit_observation`, the reference of vqe.episodes. docs/model.md §13, docs/gym.md.
 """
 
 from __future__ import annotations
