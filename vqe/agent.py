@@ -15,9 +15,9 @@ Every store works in the unit box [0, 1]^D: an observation is clipped to the obs
 bootstrap on truncation, epsilon-greedy with ties to the lowest action, the xoshiro256** stream
 of vqe.rng); each step is one compiled call (vqe.kernels.agent_step) on the packed agent
 (vqe.kernels.packing), so the agent's own cost per step is 1-2 µs (bench case
-``gym_agent_overhead_us``). docs/model.md §13. :func:`run_task_trial` is the sweep's trial on an episodic task
+``gym_agent_overhead_us``). :func:`run_task_trial` is the sweep's trial on an episodic task
 (``env=gym|mountaincar|cartpole|acrobot|pendulum``): the env is made on the worker from its id.
-docs/gym.md.
+docs/model.md §13, docs/gym.md.
 """
 
 from __future__ import annotations
