@@ -234,7 +234,7 @@ def test_read_sets_follow_world_store_policy_and_switches():
 
 def test_readers_say_which_configuration_reads_a_key():
     assert readers("store.angle") == "store=vqe"
-    assert readers("store.n") == "store=lattice|qblock|vqe"
+    assert readers("store.n") == "store=lattice|qblock|vqe|tiles"
     assert readers("env.n_baits") == "env=baitworld"
     assert readers("learner.temperature") == "learner.policy=softmax"
     assert readers("env.step_min") == "env.random_step=true (env=model1|baitworld)"

@@ -310,7 +310,10 @@ def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
     assert len(paths.point_files()) == 4
     for experiment, f in paths.point_files():
         shipped = THESIS / "runs" / experiment / f.name
-        assert f.read_bytes() == shipped.read_bytes(), f
+        if pq.read_schema(shipped).remove_metadata() == declared():
+            assert f.read_bytes() == shipped.read_bytes(), f
+        else:  # shipped before columns declared since: the same table once completed
+            assert read_point(f, f.stem).equals(read_point(shipped, f.stem)), f
         old, new = before[f.stem], read_point(f, f.stem)
         assert new.num_rows == old.num_rows
         for col in old.column_names:  # every value kept, under today's name
