@@ -7,7 +7,6 @@ import math
 
 from benchmarks.gym_agent import STORES, NoOpEnv, measure
 from benchmarks.run import summary
-
 from vqe.config import TASK_STORES
 
 

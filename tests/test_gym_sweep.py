@@ -1,36 +1,12 @@
-"""The episodic tasks through the sweep driver (issue 15, item 3): a command-line sweep on
-``env=mountaincar`` and on ``env=gym env.id=...`` writes the thesis sweeps' records (Parquet
-with the per-episode extras, snapshots, MLflow), the same bytes on loky and Dask workers (each
-makes its env from the id), and a bad task is one line and exit status 2."""
+"""The episodic tasks on the command line (issue 15, item 3): ``env=gym env.id=...`` writes
+the thesis sweeps' records with the per-episode extras, and a bad task is one line and exit
+status 2 (on loky and Dask workers alike: tests/test_sweep_dask.py)."""
 
 from __future__ import annotations
 
 import pyarrow.parquet as pq
 import pytest
-from test_sweep_dask import cluster  # noqa: F401 - the module's LocalCluster fixture
-from test_sweep_faults import cli, records, snapshots
-
-SWEEP = ("-m", "env=mountaincar", "store=tiles,vqe", "store.n=4", "trials=2",
-         "budget.episodes=2", "env.max_steps=40", "launcher.progress=false")
-
-
-@pytest.mark.slow
-def test_a_task_sweep_is_recorded_alike_on_loky_and_dask(tmp_path, cluster):  # noqa: F811
-    local = cli(*SWEEP, f"results_dir={tmp_path / 'local'}", "launcher.n_jobs=2")
-    assert local.returncode == 0, local.stderr
-    remote = cli(*SWEEP, f"results_dir={tmp_path / 'dask'}", "launcher.backend=dask",
-                 f"launcher.address={cluster.scheduler_address}", "launcher.tracking=false")
-    assert remote.returncode == 0, remote.stderr
-    got = records(tmp_path / "local")
-    assert len(got) == 2 and got == records(tmp_path / "dask")
-    assert snapshots(tmp_path / "local") == snapshots(tmp_path / "dask")
-    rows = [r for rs in got.values() for r in rs]
-    assert len(rows) == 2 * 2 * 2  # points x trials x episodes
-    assert {r["extra_steps"] for r in rows} == {40}  # a random walk never tops the hill
-    assert {r["extra_terminated"] for r in rows} == {0}
-    assert {r["extra_episode_return"] for r in rows} == {-40.0}
-    assert {r["env_name"] for r in rows} == {"mountaincar"}
-    assert (tmp_path / "local" / "mlflow.db").exists()
+from test_sweep_faults import cli
 
 
 @pytest.mark.slow

@@ -41,3 +41,28 @@ def test_dask_failures_are_recorded_like_local_ones(tmp_path, cluster):
                         address=cluster.scheduler_address)
     assert summary.failed == 1 and summary.ok == 2
     assert "injected failure in trial 1" in summary.failures[0].message
+
+
+TASK_SWEEP = ("-m", "env=mountaincar", "store=tiles,vqe", "store.n=4", "trials=2",
+              "budget.episodes=2", "env.max_steps=40", "launcher.progress=false")
+
+
+@pytest.mark.slow
+def test_a_task_sweep_is_recorded_alike_on_loky_and_dask(tmp_path, cluster):
+    """An episodic task (issue 15, item 3): the env is made on each worker from its id; the
+    records carry the per-episode extras and an MLflow store."""
+    local = cli(*TASK_SWEEP, f"results_dir={tmp_path / 'local'}", "launcher.n_jobs=2")
+    assert local.returncode == 0, local.stderr
+    remote = cli(*TASK_SWEEP, f"results_dir={tmp_path / 'dask'}", "launcher.backend=dask",
+                 f"launcher.address={cluster.scheduler_address}", "launcher.tracking=false")
+    assert remote.returncode == 0, remote.stderr
+    got = records(tmp_path / "local")
+    assert len(got) == 2 and got == records(tmp_path / "dask")
+    assert snapshots(tmp_path / "local") == snapshots(tmp_path / "dask")
+    rows = [r for rs in got.values() for r in rs]
+    assert len(rows) == 2 * 2 * 2  # points x trials x episodes
+    assert {r["extra_steps"] for r in rows} == {40}  # a random walk never tops the hill
+    assert {r["extra_terminated"] for r in rows} == {0}
+    assert {r["extra_episode_return"] for r in rows} == {-40.0}
+    assert {r["env_name"] for r in rows} == {"mountaincar"}
+    assert (tmp_path / "local" / "mlflow.db").exists()
