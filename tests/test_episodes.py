@@ -276,3 +276,38 @@ def test_greedy_q_reads_the_store_without_changing_it(store, kw):
     known = np.array([g.any() for g in got])
     assert known.sum() >= 5
     assert np.allclose(got[known], np.array(q_seen)[known], rtol=0, atol=1e-12)
+
+
+class Noise(gym.Env):
+    """Uniform random observations in [0, 1]^2 (from the env's own seeded stream), never
+    terminated: almost every step is a new cell or site, so growing stores grow."""
+
+    observation_space = spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float64)
+    action_space = spaces.Discrete(3)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return self.np_random.random(2), {}
+
+    def step(self, action):
+        return self.np_random.random(2), float(action == 1), False, False, {}
+
+
+if "vqe_test/Noise-v0" not in gym.registry:
+    gym.register(id="vqe_test/Noise-v0", entry_point=Noise, max_episode_steps=700)
+
+
+@pytest.mark.parametrize(("store", "kw"), [("qblock", {"n": 300}), ("radius", {"radius": 0.004})])
+def test_growing_stores_grow_as_the_reference(store, kw):
+    """Past the first 1024 rows Q-Block and radius stores grow (vqe.stores.grow on the
+    unpacked agent, packed again) and go on as the reference does."""
+    cfg = RunConfig(env=EnvConfig(name="gym", id="vqe_test/Noise-v0"),
+                    store=StoreConfig(name=store, **kw), budget=BudgetConfig(episodes=2))
+    got = run_task_trial(cfg, 0)
+    ref = run_reference_trial(cfg, 0)
+    n = int(got.episodes["n_states"][-1])
+    assert n > 1100 and np.array_equal(got.episodes["n_states"], ref["episodes"]["n_states"])
+    assert np.array_equal(got.snapshot.q, ref["q"][:n])
+    assert np.array_equal(got.extra["episode_return"], ref["extra"]["episode_return"])
+    if store == "radius":
+        assert np.array_equal(got.snapshot.visits, ref["visits"][:n])
