@@ -39,8 +39,21 @@ test-fast: $(STAMP) ## run the tests not marked slow
 lint: $(STAMP) ## ruff lint
 	$(BIN)/ruff check vqe pipelines tests
 
-bench: $(STAMP) ## speed benchmarks -> results/bench.json
+bench: $(STAMP) ## speed benchmarks -> results/bench.json (with results/peers.json if made)
 	$(BIN)/python -m benchmarks --out $(RESULTS)/bench.json
+
+# The peers (benchmarks/peers/README.md) in their own venv: mushroom-rl 1.10.2 pins numpy 1.24
+PEERS_VENV := .venv-peers
+PEERS_STAMP := $(PEERS_VENV)/.installed
+
+$(PEERS_STAMP): benchmarks/peers/requirements.txt
+	$(PY) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/pip install --quiet -r benchmarks/peers/requirements.txt
+	$(PEERS_VENV)/bin/pip install --quiet --no-deps mushroom-rl==1.10.2
+	touch $(PEERS_STAMP)
+
+peers: $(PEERS_STAMP) ## MushroomRL and plain gymnasium on MountainCar -> results/peers.json
+	$(PEERS_VENV)/bin/python benchmarks/peers/run.py --out $(RESULTS)/peers.json
 
 # ---- experiments (docs/sweeps.md): each chapter runs every conf/experiment/ch<N>_*.yaml ----
 UI_PORT ?= 5000
@@ -97,4 +110,4 @@ clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-fast lint bench clean
+.PHONY: help install test test-fast lint bench peers clean
