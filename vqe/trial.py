@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from vqe.config import ADAPTIVE_STORES, TASKS, LearnerConfig, RunConfig
+from vqe.config import ADAPTIVE_STORES, CLASSIC_TASKS, TASKS, LearnerConfig, RunConfig
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
@@ -138,8 +138,13 @@ def empty_episodes(n: int) -> dict[str, np.ndarray]:
 @declares(trial_reads)
 def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
     """Run every episode of one trial; raises MemoryBudgetError for a Q-Table, or a growing
-    store's next doubling, over ``store.memory_budget``. An episodic task (``env=gym|
-    mountaincar|...``) runs ``vqe.agent.run_task_trial`` (vqe.episodes)."""
+    store's next doubling, over ``store.memory_budget``. An episodic task runs
+    ``vqe.classic_trial.run_classic_trial`` (``env=mountaincar|cartpole|acrobot|pendulum``,
+    compiled whole) or ``vqe.agent.run_task_trial`` (``env=gym``); vqe.episodes."""
+    if cfg.env.name in CLASSIC_TASKS:
+        from vqe.classic_trial import run_classic_trial
+
+        return run_classic_trial(cfg, trial)
     if cfg.env.name in TASKS:
         from vqe.agent import run_task_trial
 

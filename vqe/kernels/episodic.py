@@ -1,0 +1,354 @@
+"""The compiled episodic loop: whole episodes of a classic-control world with a value store.
+
+``vqe.episodes`` defines what an episodic trial computes (its module docstring: the seeds,
+the order of every random draw, observing, selecting, the update, termination against
+truncation, the records); this loop computes exactly that, bit for bit, for the compiled
+twins of Gymnasium's classic control (``vqe.worlds.classic``: ``env=mountaincar|cartpole|
+acrobot|pendulum``), without leaving compiled code between steps or episodes. An episode:
+
+1. reset: the world's ``N_RESET_DRAWS`` doubles from the episode's own PCG64 stream
+   (``vqe.kernels.pcg.reset_draws``: Gymnasium's ``env.reset(seed=episode_seed(s, e))``),
+   the world's reset, its observation;
+2. observe: each coordinate clipped to the box [low, high] (counted), scaled to the unit box,
+   ``(x - low) / (high - low)``; its row looked up (created, with its Q values drawn, in a
+   growing store); the action selected (epsilon-greedy, ties to the lowest action);
+3. step: the world's step; steps, return, rewards (steps with r > 0) counted; truncated at
+   ``max_steps``; if not terminated the next observation's row is looked up (2.) and
+   bootstraps the update, else the target is r alone; the update; the episode ends at
+   termination or truncation, else the next action is selected and 3. repeats.
+
+The world is picked by the type of its ``Params`` (``vqe.worlds.classic.dispatch``): each
+store kind has one loop (``loop_name``: ``episodes_<kind>``, its own name to numba, as the turn
+loops of ``vqe.kernels.turns``), compiled once per world as a signature of that loop, with the
+world's step, reset and observation inlined at one call site each. A loop stops early, before
+a lookup that might create a row, when a growing store (Q-Block, radius) has no room for it:
+its state between calls (``ctl``, ``acc``, the world's state, the pending observation) lets
+the caller grow the store (``vqe.stores.grow``) and call again to resume, with the same
+result as an uninterrupted run.
+
+Arguments: ``end`` (run episodes until ctl[C_EPISODE] == end); ``p`` (a world's Params);
+``max_steps``; ``seeds`` uint64[2] (the trial's seed, STREAM_ENV); ``lp`` (alpha, gamma,
+epsilon); ``low``, ``high`` (D,) the observation box; the
+StoreArrays fields in order (``kind`` first); ``rng`` uint64[4] (the kernel stream);
+``wstate`` (N_STATE,), ``obs`` (N_OBS,), ``u`` (D,) float64; ``ctl`` int64[N_CTL]; ``acc``
+float64[N_ACC]; tiles only (int64): ``key`` (1 + D,) scratch, ``rows`` and ``nxt`` (tilings,)
+the current rows and the next ones; per-episode outputs (episodes,): return (float64), steps, terminated (int8),
+clipped, rewards, n_states (int64). Returns the number of steps run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
+from vqe.kernels.lookup import tiles_rows
+from vqe.kernels.pcg import reset_draws
+from vqe.kernels.rng import step as xstep
+from vqe.kernels.stores import (
+    KIND_LATTICE,
+    KIND_QBLOCK,
+    KIND_RADIUS,
+    KIND_SITES,
+    hash_final,
+    hash_step,
+)
+from vqe.worlds.classic.dispatch import (
+    world_observe,
+    world_reset,
+    world_reset_draws,
+    world_step,
+)
+
+ORIGIN_RADIUS = 2  # vqe.result.ORIGIN_RADIUS
+KIND_TILES = 4  # vqe.stores.tiles.KIND_TILES
+
+# ctl: the loop's integer state between calls
+(C_EPISODE, C_PHASE, C_STEPS, C_ROW, C_ACTION, C_CLIPPED, C_REWARDS, C_TOTAL) = range(8)
+N_CTL = 8
+# acc: its float state: the episode's return, the reward of a step whose lookup is pending
+(A_RETURN, A_REWARD) = range(2)
+N_ACC = 2
+# phases: an episode to start; a lookup pending after the reset / after a step; a step to take
+PHASE_START, PHASE_RESET_LOOKUP, PHASE_STEP_LOOKUP, PHASE_STEP = range(4)
+
+KIND_NAMES = {KIND_LATTICE: "lattice", KIND_QBLOCK: "qblock", KIND_SITES: "sites",
+              KIND_RADIUS: "radius", KIND_TILES: "tiles"}
+
+
+def loop_name(kind: int) -> str:
+    """The name of a store kind's loop, e.g. ``episodes_lattice``: numba keys its cache files
+    and machine-code symbols on it (vqe.kernels.turns.loop_name)."""
+    return f"episodes_{KIND_NAMES[kind]}"
+
+
+def _compile_loop(kind: int):
+    """The episodic loop for one store kind (a constant of the compiled code), named
+    ``loop_name(kind)`` before numba sees it."""
+    wrong_call = f"{loop_name(kind)}: called for another store kind"
+    growing = kind == KIND_QBLOCK or kind == KIND_RADIUS
+
+    def episodes(end, p, max_steps, seeds, lp,
+                 low, high, kind_, count, q, visits, lo, inv_w, nlat, keys, table, sites,
+                 origin, stage, glo, gh, ginv, gdims, gstride, cstart, cand, fill, params,
+                 rng, wstate, obs, u, ctl, acc, key, rows, nxt,
+                 out_return, out_steps, out_terminated, out_clipped, out_rewards, out_states):
+        if kind_ != kind:
+            raise ValueError(wrong_call)
+        dim = low.shape[0]
+        n_actions = q.shape[1]
+        alpha, gamma, epsilon = lp[0], lp[1], lp[2]
+        r_sq, q_init = params[0], params[1]
+        r_list = math.sqrt(r_sq) * LIST_SLACK
+        touch = int(params[2]) if kind == KIND_RADIUS else 0
+        tilings = int(params[2]) if kind == KIND_TILES else 1
+        n_buckets = fill.shape[0] - 1
+        n_div = nlat[0]
+        mask = np.uint64(table.shape[0] - 1)
+        coord = np.empty(dim, dtype=np.int64)
+        span = np.empty(dim)
+        for d in range(dim):
+            span[d] = high[d] - low[d]
+        draws = np.empty(4)  # the reset's doubles (at most 4)
+        scratch = np.zeros(16, dtype=np.uint64)
+        s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+        e = ctl[C_EPISODE]
+        phase = ctl[C_PHASE]
+        steps = ctl[C_STEPS]
+        row = ctl[C_ROW]
+        a = ctl[C_ACTION]
+        clipped = ctl[C_CLIPPED]
+        positive = ctl[C_REWARDS]
+        total = acc[A_RETURN]
+        reward = acc[A_REWARD]
+        done = 0
+        terminated = False
+        while True:
+            # ---- reset (module docstring, 1.) or step (3.), then observe (2.)
+            if phase == PHASE_START or phase == PHASE_STEP:
+                if phase == PHASE_START:
+                    if e >= end:
+                        break
+                    n_draws = world_reset_draws(p)
+                    reset_draws(seeds[0], seeds[1], np.uint64(e), draws[:n_draws], scratch)
+                    world_reset(p, wstate, draws[:n_draws])
+                    steps = 0
+                    clipped = 0
+                    positive = 0
+                    total = 0.0
+                    terminated = False
+                    phase = PHASE_RESET_LOOKUP
+                else:
+                    reward, terminated = world_step(p, wstate, a)
+                    steps += 1
+                    done += 1
+                    total += reward
+                    if reward > 0.0:
+                        positive += 1
+                    phase = PHASE_STEP_LOOKUP
+                world_observe(p, wstate, obs)
+                out = False
+                for d in range(dim):
+                    x = obs[d]
+                    if x != x:
+                        raise ValueError("observation: a coordinate is NaN")
+                    if x < low[d]:
+                        x = low[d]
+                        out = True
+                    elif x > high[d]:
+                        x = high[d]
+                        out = True
+                    u[d] = (x - low[d]) / span[d]
+                if out:
+                    clipped += 1
+            truncated = phase == PHASE_STEP_LOOKUP and steps >= max_steps
+            nrow = -1
+            if not (phase == PHASE_STEP_LOOKUP and terminated):
+                # ---- the row of u (docs/model.md §5); a growing store first makes sure of
+                # room for the row it may create
+                if growing:
+                    c_next = count[0] + 1
+                    if (c_next > q.shape[0] or (kind == KIND_QBLOCK
+                                                and 2 * c_next > table.shape[0])
+                            or (kind == KIND_RADIUS and cstart[n_buckets] + list_room(
+                                fill[n_buckets], touch) > cand.shape[0])):
+                        break
+                created = False
+                if kind == KIND_LATTICE or kind == KIND_QBLOCK:
+                    nrow = 0
+                    mult = 1
+                    for d in range(dim):
+                        coord[d] = min(max(int((u[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
+                        nrow += coord[d] * mult
+                        mult *= n_div
+                    if kind == KIND_QBLOCK:
+                        h = np.uint64(0)
+                        for d in range(dim):
+                            h = hash_step(h, coord[d])
+                        slot = hash_final(h) & mask
+                        while True:
+                            entry = table[slot]
+                            if entry == 0:
+                                nrow = count[0]
+                                for d in range(dim):
+                                    keys[nrow, d] = coord[d]
+                                table[slot] = nrow + 1
+                                created = True
+                                break
+                            same = True
+                            for d in range(dim):
+                                if keys[entry - 1, d] != coord[d]:
+                                    same = False
+                                    break
+                            if same:
+                                nrow = entry - 1
+                                break
+                            slot = (slot + np.uint64(1)) & mask
+                elif kind == KIND_SITES:
+                    cell = 0
+                    for d in range(dim):
+                        cell += bucket_coord(u[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                    best = np.inf
+                    ucell = np.uint64(cell)
+                    first = np.uint64(cstart[ucell])
+                    last = np.uint64(cstart[ucell + np.uint64(1)])
+                    for m in range(first, last):
+                        j = np.uint64(cand[m])
+                        dist = 0.0
+                        for d in range(dim):
+                            diff = u[d] - sites[j, d]
+                            dist += diff * diff
+                        if dist < best:
+                            best = dist
+                            nrow = np.int64(j)
+                elif kind == KIND_RADIUS:
+                    cell = 0
+                    for d in range(dim):
+                        cell += bucket_coord(u[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                    best = r_sq
+                    ucell = np.uint64(cell)
+                    start = np.uint64(cstart[ucell])
+                    for m in range(start, start + np.uint64(fill[ucell])):
+                        j = np.uint64(cand[m])
+                        dist = 0.0
+                        for d in range(dim):
+                            diff = u[d] - sites[j, d]
+                            dist += diff * diff
+                        if dist < best or (dist == best and nrow < 0):
+                            best = dist
+                            nrow = np.int64(j)
+                    if nrow < 0:
+                        nrow = count[0]
+                        for d in range(dim):
+                            sites[nrow, d] = u[d]
+                        origin[nrow] = ORIGIN_RADIUS
+                        stage[nrow] = 0
+                        radius_insert(u, nrow, r_list, glo, gh, ginv, gdims, gstride, fill,
+                                      cstart, cand)
+                        created = True
+                elif kind == KIND_TILES:
+                    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+                    tiles_rows(u, n_div, tilings, keys, table, count, q, visits, q_init, rng,
+                               key, nxt)
+                    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
+                if created:
+                    for b in range(n_actions):
+                        v, s0, s1, s2, s3 = xstep(s0, s1, s2, s3)
+                        q[nrow, b] = v * q_init
+                    visits[nrow] = 0
+                    count[0] = nrow + 1
+            if phase == PHASE_STEP_LOOKUP:
+                # ---- the update (thesis 2.4): no bootstrap from a terminal state
+                target = reward
+                if kind == KIND_TILES:
+                    # Q(s, .) is the sum of the tilings' weights (vqe.stores.tiles)
+                    if not terminated:
+                        top = 0.0
+                        for b in range(n_actions):
+                            total_b = 0.0
+                            for t in range(tilings):
+                                total_b += q[nxt[t], b]
+                            top = total_b if b == 0 else max(top, total_b)
+                        target = reward + gamma * top
+                    q_sa = 0.0
+                    for t in range(tilings):
+                        q_sa += q[rows[t], a]
+                    delta = (alpha / tilings) * (target - q_sa)
+                    for t in range(tilings):
+                        q[rows[t], a] += delta
+                        visits[rows[t]] += 1
+                else:
+                    if not terminated:
+                        unrow = np.uint64(nrow)
+                        top = q[unrow, 0]
+                        for b in range(1, n_actions):
+                            top = max(top, q[unrow, b])
+                        target = reward + gamma * top
+                    urow = np.uint64(row)
+                    q[urow, a] += alpha * (target - q[urow, a])
+                    visits[urow] += 1
+                if terminated or truncated:
+                    out_return[e] = total
+                    out_steps[e] = steps
+                    out_terminated[e] = 1 if terminated else 0
+                    out_clipped[e] = clipped
+                    out_rewards[e] = positive
+                    out_states[e] = count[0]
+                    e += 1
+                    phase = PHASE_START
+                    continue
+            # ---- select the action of nrow (thesis 2.5): epsilon-greedy, ties -> lowest
+            row = nrow
+            urow = np.uint64(row)
+            if kind == KIND_TILES:
+                for t in range(tilings):
+                    rows[t] = nxt[t]
+            v, s0, s1, s2, s3 = xstep(s0, s1, s2, s3)
+            a = 0
+            if v < epsilon:
+                w, s0, s1, s2, s3 = xstep(s0, s1, s2, s3)
+                a = min(int(w * n_actions), n_actions - 1)
+            elif kind == KIND_TILES:
+                best_q = 0.0
+                for b in range(n_actions):
+                    total_b = 0.0
+                    for t in range(tilings):
+                        total_b += q[rows[t], b]
+                    if b == 0 or total_b > best_q:
+                        best_q = total_b
+                        a = b
+            else:
+                best_q = q[urow, 0]
+                for b in range(1, n_actions):
+                    if q[urow, b] > best_q:
+                        best_q = q[urow, b]
+                        a = b
+            phase = PHASE_STEP
+        rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+        ctl[C_EPISODE] = e
+        ctl[C_PHASE] = phase
+        ctl[C_STEPS] = steps
+        ctl[C_ROW] = row
+        ctl[C_ACTION] = a
+        ctl[C_CLIPPED] = clipped
+        ctl[C_REWARDS] = positive
+        ctl[C_TOTAL] += done
+        acc[A_RETURN] = total
+        acc[A_REWARD] = reward
+        return done
+
+    episodes.__name__ = episodes.__qualname__ = loop_name(kind)
+    episodes.__doc__ = (f"The episodic loop for store kind {KIND_NAMES[kind]} (see the "
+                        "module).")
+    return njit(cache=True)(episodes)
+
+
+LOOPS = {kind: _compile_loop(kind) for kind in KIND_NAMES}
+
+
+def kernel(kind: int):
+    """The episodic loop of a store kind (arguments: the module docstring); only the loops a
+    process runs get compiled (once per machine and world, numba's cache)."""
+    return LOOPS[kind]
