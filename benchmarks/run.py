@@ -3,16 +3,18 @@
 ``python -m benchmarks --out results/bench.json [--repeats 3] [--only NAME ...]`` runs
 
 - the turn loop's cases and its twin ratio (:mod:`benchmarks.turns`),
+- the compiled episodic loop on MountainCar against ``model2_lattice10``, and the peers'
+  ratios and learning curves from ``results/peers.json`` (:mod:`benchmarks.episodic`),
 - the adaptive stores against their fixed references, ``ADAPTIVE_REPEATS`` rounds
   (:mod:`benchmarks.adaptive`),
 - the sweep driver's overhead (:mod:`benchmarks.sweep_overhead`),
 
-(``--only``: those turn-loop cases and nothing else) and replaces the file with the new run,
-keeping what people wrote in it: ``notes`` (how to read the numbers on this machine) as they
-are, and ``history`` (earlier runs, oldest first) with a summary of the run it replaces
-appended (:func:`summary`). The run itself carries ``commit`` (the checkout's short hash,
-``+dirty`` with uncommitted changes) and ``date``. The file is written aside and renamed into
-place: an interrupted run leaves the previous file whole.
+(``--only``: those turn-loop and episodic cases and nothing else) and replaces the file with
+the new run, keeping what people wrote in it: ``notes`` (how to read the numbers on this
+machine) as they are, and ``history`` (earlier runs, oldest first) with a summary of the run
+it replaces appended (:func:`summary`). The run itself carries ``commit`` (the checkout's
+short hash, ``+dirty`` with uncommitted changes) and ``date``. The file is written aside and
+renamed into place: an interrupted run leaves the previous file whole.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-from benchmarks import adaptive, sweep_overhead, turns
+from benchmarks import adaptive, episodic, sweep_overhead, turns
 
 # rounds of the adaptive cases (0.1-0.4 s a trial): their ratios are the target, and a median
 # of 3 moved by +-0.05 from run to run on this machine
@@ -63,6 +65,9 @@ def summary(run: dict) -> dict:
            "turns_per_s": {k: v["turns_per_s"] for k, v in run.get("cases", {}).items()}}
     if "twin_ratio" in run:
         out["twin_ratio"] = run["twin_ratio"]
+    if "peer_ratio" in run:
+        out["peer_ratio"] = {k: v for k, v in run["peer_ratio"].items()
+                             if k in ("mushroom_qlearning", "plain_gymnasium")}
     if "adaptive_ratio" in run:
         out["adaptive_ratio"] = run["adaptive_ratio"]["paired"]
     if "sweep" in run:
@@ -105,13 +110,28 @@ def write(path: Path, result: dict) -> None:
     tmp.replace(path)
 
 
-def run_all(repeats: int, only: set[str] | None) -> dict:
-    """Every benchmark (or the turn-loop cases in ``only``) as the run's dict; ``commit`` and
-    ``date`` are taken first (the code measured is the checkout's as the run starts)."""
+def run_all(repeats: int, only: set[str] | None, results: Path | None = None) -> dict:
+    """Every benchmark (or the turn-loop and episodic cases in ``only``) as the run's dict;
+    ``commit`` and ``date`` are taken first (the code measured is the checkout's as the run
+    starts). ``results``: the folder whose ``peers.json`` (``make peers``) gives the peer
+    ratios, and where ``figures/bench/peers.png`` goes."""
     result = {"commit": commit(), "date": time.strftime("%Y-%m-%d")}
     result.update(cases=turns.kernel_cases(repeats, only), machine=machine(), repeats=repeats)
+    if not only or set(episodic.CASES) & only:
+        reference = result["cases"].get(episodic.REFERENCE_CASE, {}).get("turns_per_s")
+        result["cases"].update(episodic.episodic_cases(repeats, reference, only))
     if only:
         return result
+    peers = episodic.read_peers((results or Path("results")) / "peers.json")
+    ours = result["cases"]["mountaincar_lattice20"]["turns_per_s"]
+    if peers is not None:
+        result["peer_ratio"] = {**episodic.peer_ratios(peers, ours),
+                                "goal": episodic.PEER_GOAL, "ours_steps_per_s": ours,
+                                "peers_date": peers.get("date"),
+                                "peers_load_average": peers.get("machine", {}).get(
+                                    "load_average")}
+        episodic.peer_figure(peers, (results or Path("results")) / "figures" / "bench" /
+                             "peers.png")
     result.update(turns.twin_ratio())
     print(f"twin_ratio         {result['twin_ratio']:8.1f} (target >= 30)", flush=True)
     runs = adaptive.rounds(repeats=max(repeats, ADAPTIVE_REPEATS))
@@ -144,7 +164,7 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    result = run_all(args.repeats, set(args.only) if args.only else None)
+    result = run_all(args.repeats, set(args.only) if args.only else None, out.parent)
     write(out, with_history(result, old))
     print(f"wrote {out}")
     return 0

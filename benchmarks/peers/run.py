@@ -114,7 +114,8 @@ def mushroom_agent(m, seed: int):
     mdp = m.Gym(SETTINGS["env"], horizon=SETTINGS["horizon"], gamma=SETTINGS["gamma"])
     mdp.env.reset(seed=seed)
     low, high = mdp.info.observation_space.low, mdp.info.observation_space.high
-    tiles = m.Tiles([[float(a), float(b)] for a, b in zip(low, high, strict=True)], SETTINGS["tiles"])
+    tiles = m.Tiles([[float(a), float(b)] for a, b in zip(low, high, strict=True)],
+                    SETTINGS["tiles"])
     info = m.MDPInfo(m.Discrete(tiles.size), mdp.info.action_space, mdp.info.gamma,
                      mdp.info.horizon)
     policy = m.EpsGreedy(epsilon=m.Parameter(SETTINGS["epsilon"]))

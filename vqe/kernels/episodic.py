@@ -28,11 +28,11 @@ result as an uninterrupted run.
 
 Arguments: ``end`` (run episodes until ctl[C_EPISODE] == end); ``p`` (a world's Params);
 ``max_steps``; ``seeds`` uint64[2] (the trial's seed, STREAM_ENV); ``lp`` (alpha, gamma,
-epsilon); ``low``, ``high`` (D,) the observation box; the
-StoreArrays fields in order (``kind`` first); ``rng`` uint64[4] (the kernel stream);
-``wstate`` (N_STATE,), ``obs`` (N_OBS,), ``u`` (D,) float64; ``ctl`` int64[N_CTL]; ``acc``
-float64[N_ACC]; tiles only (int64): ``key`` (1 + D,) scratch, ``rows`` and ``nxt`` (tilings,)
-the current rows and the next ones; per-episode outputs (episodes,): return (float64), steps, terminated (int8),
+epsilon); ``low``, ``high`` (D,) the observation box; the StoreArrays fields in order
+(``kind`` first); ``rng`` uint64[4] (the kernel stream); ``wstate`` (N_STATE,), ``obs``
+(N_OBS,), ``u`` (D,) float64; ``ctl`` int64[N_CTL]; ``acc`` float64[N_ACC]; tiles only
+(int64): ``key`` (1 + D,) scratch, ``rows`` and ``nxt`` (tilings,) the current rows and the
+next ones; per-episode outputs (episodes,): return (float64), steps, terminated (int8),
 clipped, rewards, n_states (int64). Returns the number of steps run.
 """
 
@@ -59,6 +59,7 @@ from vqe.worlds.classic.dispatch import (
     world_observe,
     world_reset,
     world_reset_draws,
+    world_shape,
     world_step,
 )
 
@@ -78,6 +79,11 @@ KIND_NAMES = {KIND_LATTICE: "lattice", KIND_QBLOCK: "qblock", KIND_SITES: "sites
               KIND_RADIUS: "radius", KIND_TILES: "tiles"}
 
 
+# a VQE lattice's shortcut: u at least this many cell widths inside its cell's faces (the
+# sites are the centres within 1e-12 cell widths, LATTICE_TOLERANCE, distances exact to 1e-15)
+CELL_MARGIN = 1e-6
+
+
 def loop_name(kind: int) -> str:
     """The name of a store kind's loop, e.g. ``episodes_lattice``: numba keys its cache files
     and machine-code symbols on it (vqe.kernels.turns.loop_name)."""
@@ -88,6 +94,7 @@ def _compile_loop(kind: int):
     """The episodic loop for one store kind (a constant of the compiled code), named
     ``loop_name(kind)`` before numba sees it."""
     wrong_call = f"{loop_name(kind)}: called for another store kind"
+    wrong_shape = f"{loop_name(kind)}: the store's dimensions or actions are not the world's"
     growing = kind == KIND_QBLOCK or kind == KIND_RADIUS
 
     def episodes(end, p, max_steps, seeds, lp,
@@ -97,8 +104,11 @@ def _compile_loop(kind: int):
                  out_return, out_steps, out_terminated, out_clipped, out_rewards, out_states):
         if kind_ != kind:
             raise ValueError(wrong_call)
-        dim = low.shape[0]
-        n_actions = q.shape[1]
+        # the world's dimensions and (where fixed) actions are constants: loops unroll
+        dim, fixed_actions = world_shape(p)
+        n_actions = fixed_actions if fixed_actions > 0 else q.shape[1]
+        if low.shape[0] != dim or lo.shape[0] != dim or q.shape[1] != n_actions:
+            raise ValueError(wrong_shape)
         alpha, gamma, epsilon = lp[0], lp[1], lp[2]
         r_sq, q_init = params[0], params[1]
         r_list = math.sqrt(r_sq) * LIST_SLACK
@@ -207,13 +217,30 @@ def _compile_loop(kind: int):
                                 break
                             slot = (slot + np.uint64(1)) & mask
                 elif kind == KIND_SITES:
+                    if n_div > 0:
+                        # a VQE set that forms a lattice (vqe.stores.arrangements.lattice_of)
+                        # and u at least CELL_MARGIN cell widths inside its cell's faces: the
+                        # nearest site is that cell's (a lattice's Voronoi cells are its
+                        # cells), by far more than any rounding; numbered as a Q-Table's
+                        nrow = 0
+                        mult = 1
+                        for d in range(dim):
+                            t = (u[d] - lo[d]) * inv_w[d]
+                            c = int(t)
+                            frac = t - c
+                            if c >= n_div or not (CELL_MARGIN < frac < 1.0 - CELL_MARGIN):
+                                nrow = -1
+                                break
+                            nrow += c * mult
+                            mult *= n_div
                     cell = 0
-                    for d in range(dim):
-                        cell += bucket_coord(u[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                    if nrow < 0:
+                        for d in range(dim):
+                            cell += bucket_coord(u[d], glo[d], ginv[d], gdims[d]) * gstride[d]
                     best = np.inf
                     ucell = np.uint64(cell)
                     first = np.uint64(cstart[ucell])
-                    last = np.uint64(cstart[ucell + np.uint64(1)])
+                    last = np.uint64(cstart[ucell + np.uint64(1)]) if nrow < 0 else first
                     for m in range(first, last):
                         j = np.uint64(cand[m])
                         dist = 0.0

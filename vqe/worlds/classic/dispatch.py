@@ -1,8 +1,9 @@
 """One compiled name per world operation, resolved by the type of the world's ``Params``.
 
 ``world_reset(p, state, u)``, ``world_step(p, state, action)``, ``world_observe(p, state,
-obs)`` and ``world_reset_draws(p)`` are, in compiled code, the ``reset`` / ``step`` / ``observe`` of the classic world whose
-``Params`` record ``p`` is (``vqe.worlds.classic.WORLDS``): numba picks the world when it types
+obs)``, ``world_reset_draws(p)`` and ``world_shape(p)`` are, in compiled code, the ``reset``,
+``step``, ``observe``, ``N_RESET_DRAWS`` and shape of the classic world whose ``Params`` record
+``p`` is (``vqe.worlds.classic.WORLDS``): numba picks the world when it types
 the call, so a loop written once against these names (``vqe.kernels.episodic``) is compiled
 once per world, each specialisation a signature of the same cached function, with the world's
 step inlined into it and no branch on the world at run time. In plain Python they call the
@@ -42,6 +43,18 @@ def world_observe(p, state, obs):
 def world_reset_draws(p):
     """The world's ``N_RESET_DRAWS``: uniform doubles its reset takes."""
     return world_of(p).N_RESET_DRAWS
+
+
+def world_shape(p):
+    """(observation dimensions, actions), the actions 0 where ``p`` sets them (Pendulum): in
+    compiled code constants, so loops over dimensions and actions unroll."""
+    module = world_of(p)
+    return module.N_OBS, _fixed_actions(module)
+
+
+def _fixed_actions(module) -> int:
+    """The world's number of actions when its ``n_actions`` ignores the parameters, else 0."""
+    return 0 if "n_actions" in module.Params._fields else module.n_actions(module.Params())
 
 
 def _module_of_type(p_type):
@@ -97,5 +110,18 @@ def _reset_draws_impl(p):
 
     def impl(p):
         return n
+
+    return impl
+
+
+@overload(world_shape, inline="always")
+def _shape_impl(p):
+    module = _module_of_type(p)
+    if module is None:
+        return None
+    n_obs, n_actions = module.N_OBS, _fixed_actions(module)
+
+    def impl(p):
+        return n_obs, n_actions
 
     return impl
