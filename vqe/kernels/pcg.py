@@ -7,7 +7,7 @@ Gymnasium seeds the env's ``np_random`` from it: ``Generator(PCG64(SeedSequence(
 classic world's reset then takes its ``N_RESET_DRAWS`` doubles, ``np_random.random(k)``
 (``vqe.worlds.classic.envs``). Done in Python that costs ~40 us an episode (~100 us under
 load), more than the 200 compiled steps of a MountainCar episode; :func:`reset_draws` computes
-the same doubles in ~0.3 us. tests/test_kernels_pcg.py compares every function with numpy.
+the same doubles in ~0.3 us. tests/test_classic_trial.py compares them with numpy.
 
 The algorithms (numpy's ``bit_generator.pyx`` and ``pcg64.h``, O'Neill's PCG):
 
