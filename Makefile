@@ -89,6 +89,18 @@ chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
 
 thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
 
+# Beyond the thesis (vqe.pipelines.beyond): the stores on Gymnasium's classic control, budgets
+# full (about 30 minutes on 2 cores) and quick; the beyond_* experiments have no thesis budget
+BEYOND_BUDGET ?= full
+beyond: $(STAMP) ## the stores on MountainCar, CartPole, Acrobot, Pendulum (BEYOND_BUDGET=full|quick)
+	@for id in $(sort $(basename $(notdir $(wildcard conf/experiment/beyond_*.yaml)))); do \
+	  echo "== $$id (budget=$(BEYOND_BUDGET), results in $(RESULTS))"; \
+	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BEYOND_BUDGET) results_dir=$(RESULTS) \
+	    || exit $$?; \
+	done
+	@if [ "$(FIGURES)" = 1 ]; then \
+	  $(BIN)/python -m pipelines beyond --results $(RESULTS) --budget $(BEYOND_BUDGET); fi
+
 demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, the report
 	@$(MAKE) --no-print-directory thesis BUDGET=quick FIGURES=0
 	$(BIN)/python -m pipelines all --results $(RESULTS) --budget quick
@@ -104,7 +116,7 @@ ui: $(STAMP) ## MLflow UI over results/mlflow.db (RESULTS=, UI_PORT=5000) on 127
 	  $(BIN)/mlflow ui --host 127.0.0.1 --port $(UI_PORT) \
 	  --backend-store-uri sqlite:///$(abspath $(RESULTS))/mlflow.db
 
-.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui
+.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis beyond demo figures ui
 
 clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache

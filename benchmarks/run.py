@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    result = run_all(args.repeats, set(args.only) if args.only else None, out.parent)
+    result = run_all(args.repeats, set(args.only) if args.only else None, results=out.parent)
     write(out, with_history(result, old))
     print(f"wrote {out}")
     return 0

@@ -48,10 +48,10 @@ def test_main_writes_the_run_with_the_kept_fields(tmp_path, monkeypatch):
     path = tmp_path / "bench.json"
     path.write_text(json.dumps(OLD))
     calls = []
-    monkeypatch.setattr(run, "run_all", lambda repeats, only: calls.append((repeats, only))
-                        or dict(NEW))
+    monkeypatch.setattr(run, "run_all", lambda repeats, only, results=None: calls.append(
+        (repeats, only, results)) or dict(NEW))
     assert run.main(["--out", str(path), "--repeats", "2", "--only", "model2_lattice10"]) == 0
-    assert calls == [(2, {"model2_lattice10"})]
+    assert calls == [(2, {"model2_lattice10"}, tmp_path)]
     written = json.loads(path.read_text())
     assert written == run.with_history(NEW, OLD)
     assert not path.with_suffix(".tmp").exists()

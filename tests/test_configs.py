@@ -49,11 +49,16 @@ def sweep_points(*arguments):
         return compose_points(loader, cfg, jobs, cfg.hydra.launcher.get("trial_fn"))
 
 
+# beyond the thesis (vqe.pipelines.beyond): budgets full and quick, no thesis budget
+BEYOND = tuple(name for name in EXPERIMENTS if name.startswith("beyond_"))
+
+
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_every_experiment_composes_at_both_budgets(name):
-    thesis = sweep_points(f"+experiment={name}")
+    main = "full" if name in BEYOND else "thesis"
+    thesis = sweep_points(f"+experiment={name}", f"budget={main}")
     quick = sweep_points(f"+experiment={name}", "budget=quick")
-    for points, budget in ((thesis, "thesis"), (quick, "quick")):
+    for points, budget in ((thesis, main), (quick, "quick")):
         assert points, name
         assert {p.cfg.experiment for p in points} == {name}  # the id is the file name
         assert {p.cfg.budget.name for p in points} == {budget}
@@ -73,6 +78,21 @@ def test_thesis_and_quick_grids(name):
     quick = sweep_points(f"+experiment={name}", "budget=quick")
     assert len(quick) == n_quick
     assert {p.cfg.trials for p in quick} == {3}
+
+
+@pytest.mark.parametrize("name", BEYOND)
+def test_beyond_experiments_refuse_the_thesis_budget(name):
+    from vqe.config import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        sweep_points(f"+experiment={name}")
+    assert str(err.value) == (f"budget=thesis: {name} has no thesis budget (it is not the "
+                              "thesis's): use budget=full or budget=quick")
+    full = sweep_points(f"+experiment={name}", "budget=full")
+    assert {p.cfg.store.name for p in full} == {"lattice", "vqe", "tiles"}
+    assert {(p.cfg.learner.alpha, p.cfg.learner.gamma, p.cfg.learner.epsilon,
+             p.cfg.learner.q_init) for p in full} == {(0.1, 0.99, 0.1, 0.0)}
+    assert {p.cfg.trials for p in full} == {10}
 
 
 def axis(points, get):

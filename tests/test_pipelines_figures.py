@@ -23,6 +23,10 @@ EXPECTED = MappingProxyType({
             "fig6_24_moving", "fig6_5_first_stage", "fig6_8_addition_final",
             "fig6_17_addition_m1"),
     "ch7": ("fig7_4_rewards", "fig7_4_states", "fig7_2_integration", "fig7_5_before_after"),
+    # beyond the thesis (no records here: panels that say "not run")
+    "beyond": ("mountaincar_curves", "mountaincar_tradeoff", "cartpole_curves",
+               "cartpole_tradeoff", "acrobot_curves", "acrobot_tradeoff", "pendulum_curves",
+               "pendulum_tradeoff", "mountaincar_partitions"),
 })
 ALL = tuple((ch, name) for ch, names in EXPECTED.items() for name in names)
 
@@ -49,6 +53,9 @@ def test_figure_files_exist_and_name_their_source(results, drawn, chapter, name)
         path = Path(results) / "figures" / chapter / f"{name}.{ext}"
         assert path.is_file() and path.stat().st_size > 5000, path
     fig = next(f for f in drawn["figures"] if (f.chapter, f.name) == (chapter, name))
+    if chapter == "beyond":  # the synthetic records hold no beyond_* experiment
+        assert "experiment beyond_" in fig.caption and "budget -" in fig.caption
+        return
     assert "experiment ch" in fig.caption and "budget quick" in fig.caption
     assert "trial" in fig.caption
 

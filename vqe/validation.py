@@ -296,8 +296,13 @@ def _check_learner(cfg: RunConfig) -> None:
 
 
 def _check_run(cfg: RunConfig) -> None:
-    """budget, trials and seed, with the bounds of the records' columns and the turn loop."""
+    """budget, trials and seed, with the bounds of the records' columns and the turn loop; a
+    budget the experiment refuses (its ``budgets.<name>.refused``: the beyond_* experiments
+    have no thesis budget) is refused with the experiment's line."""
     b = cfg.budget
+    row = cfg.budgets.get(b.name) if isinstance(cfg.budgets, dict) else None
+    if isinstance(row, dict) and row.get("refused"):
+        raise ConfigError(f"budget={b.name}: {row['refused']}")
     _check(b.episodes >= 1, "budget.episodes", ">= 1", b.episodes)
     _check(b.episodes <= INT32_MAX, "budget.episodes",
            f"<= {INT32_MAX} (the records' episode column is int32)", b.episodes)

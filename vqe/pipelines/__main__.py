@@ -1,6 +1,6 @@
 """Command line: draw a chapter's figures (or all) and the claims report from the records.
 
-    python -m pipelines <ch2|ch3|ch4|ch5|ch6|ch7|all|report> [--results results] [--budget B]
+    python -m pipelines <ch2|...|ch7|beyond|all|report> [--results results] [--budget B]
 
 Figures go to ``<results>/figures/<chapter>/<figure>.png`` (+ .svg), the report to
 ``<results>/report.md`` and ``.html``; every path written is printed. The report always covers
@@ -51,8 +51,9 @@ def main(argv=None) -> int:
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("target", help=f"{' | '.join(chapters.NAMES)} | all | report")
     ap.add_argument("--results", default="results", help="results directory (default: results)")
-    ap.add_argument("--budget", default=None, choices=("thesis", "quick"),
-                    help="budget to read (default: thesis where recorded, else quick)")
+    ap.add_argument("--budget", default=None, choices=("thesis", "full", "quick"),
+                    help="budget to read (default: thesis, or full (beyond_*), where "
+                    "recorded, else quick)")
     ap.add_argument("--out", default=None, help="figure root (default: <results>/figures)")
     args = ap.parse_args(argv)
     try:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import importlib
 from types import ModuleType
 
-NAMES = ("ch2", "ch3", "ch4", "ch5", "ch6", "ch7")
+NAMES = ("ch2", "ch3", "ch4", "ch5", "ch6", "ch7", "beyond")  # beyond: no thesis claim
 
 
 def module(name: str) -> ModuleType:
-    """The pipeline module of one chapter (``ch2`` ... ``ch7``)."""
+    """The pipeline module of one chapter (``ch2`` ... ``ch7``, ``beyond``)."""
     if name not in NAMES:
         raise ValueError(f"unknown chapter {name!r}: choose one of {', '.join(NAMES)} or all")
     return importlib.import_module(f".{name}", __package__)

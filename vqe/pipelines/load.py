@@ -42,7 +42,7 @@ BOOKKEEPING = ("status", "message", "budget")
 NN_COLUMNS = ("method", "n_sites", "dims", "build_s", "query_s", "bytes", "recall")
 OK = "ok"  # vqe.records.schema.STATUS_OK
 REFUSED = "refused"  # the value store refused to allocate (a result, not a failure)
-BUDGET_ORDER = ("thesis", "quick")  # preferred first when an experiment holds both
+BUDGET_ORDER = ("thesis", "full", "quick")  # preferred first (full: the beyond_* experiments)
 
 
 def runs_dir(results: str | Path) -> Path:

@@ -109,6 +109,9 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
                          f"{_md(k.test or '-')} | {k.p_text()} | {k.n or '-'} | {k.verdict} | "
                          f"{_md(_why(c, k)) or '-'} |")
         lines.append("")
+    from .beyond import section
+
+    lines += section(records)
     lines += ["## Records", "", _frame_md(summary(records)), ""]
     if figure_list:
         lines += ["## Figures", ""]
