@@ -67,7 +67,7 @@ def test_plot_writes_every_figure(tmp_path):
         f.caption for f in figs if f.name == "mountaincar_tradeoff")
 
 
-def test_peer_ratios_and_unavailable_peers(capsys):
+def test_peer_ratios_and_unavailable_peers(capsys, tmp_path):
     from benchmarks import episodic
 
     peers = {"peers": {"mushroom_qlearning": {"available": False, "reason": "no torch"},
@@ -75,7 +75,7 @@ def test_peer_ratios_and_unavailable_peers(capsys):
     assert episodic.peer_ratios(peers, 2.5e6) == {"plain_gymnasium": 500.0}
     assert "mushroom_qlearning unavailable (no torch): left out" in capsys.readouterr().out
     assert episodic.peer_figure(peers, Path("unused.png")) is None  # no curve: no figure
-    assert episodic.read_peers(Path("/nonexistent/peers.json")) is None
+    assert episodic.read_peers(tmp_path / "peers.json") is None  # make peers not run
 
 
 def test_peers_script_says_which_peer_it_cannot_import(tmp_path, monkeypatch):
