@@ -6,7 +6,8 @@ and the agent in one compiled call for all of a trial's episodes. The result is 
 ``vqe.agent.run_task_trial`` gives on the same task (the generic path: a Python loop around
 Gymnasium's ``env.step``, which stays for ``env=gym``), bit for bit: the same episode
 records and extras, the same final store (tests/test_classic_trial.py, for every world and
-store kind, on Gymnasium's own envs). The semantics are ``vqe.episodes``'.
+store kind, on Gymnasium's own envs). The semantics are ``vqe.episodes``' (docs/model.md
+§13).
 
 Set-up as vqe.agent's: the task (``vqe.tasks.task_of``), the store over the unit box
 (``vqe.agent.build_task_store``, the arrangement's draws from ``setup_rng``), the kernel

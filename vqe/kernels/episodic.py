@@ -1,6 +1,6 @@
 """The compiled episodic loop: whole episodes of a classic-control world with a value store.
 
-``vqe.episodes`` defines what an episodic trial computes (its module docstring: the seeds,
+``vqe.episodes`` (docs/model.md §13) defines what an episodic trial computes (the seeds,
 the order of every random draw, observing, selecting, the update, termination against
 truncation, the records); this loop computes exactly that, bit for bit, for the compiled
 twins of Gymnasium's classic control (``vqe.worlds.classic``: ``env=mountaincar|cartpole|
@@ -20,11 +20,13 @@ acrobot|pendulum``), without leaving compiled code between steps or episodes. An
 The world is picked by the type of its ``Params`` (``vqe.worlds.classic.dispatch``): each
 store kind has one loop (``loop_name``: ``episodes_<kind>``, its own name to numba, as the turn
 loops of ``vqe.kernels.turns``), compiled once per world as a signature of that loop, with the
-world's step, reset and observation inlined at one call site each. A loop stops early, before
-a lookup that might create a row, when a growing store (Q-Block, radius) has no room for it:
-its state between calls (``ctl``, ``acc``, the world's state, the pending observation) lets
-the caller grow the store (``vqe.stores.grow``) and call again to resume, with the same
-result as an uninterrupted run.
+world's step, reset and observation inlined at one call site each. The Q-Table's and a VQE
+set's lookups are written out in the loop (the benchmarked cases); Q-Block, VQE with radius
+and tile coding call the generic path's own lookups (``vqe.kernels.lookup``). A loop stops
+early, before a lookup that might create a row, when a growing store (Q-Block, radius) has no
+room for it: its state between calls (``ctl``, ``acc``, the world's state, the pending
+observation) lets the caller grow the store (``vqe.stores.grow``) and call again to resume,
+with the same result as an uninterrupted run.
 
 Arguments: ``end`` (run episodes until ctl[C_EPISODE] == end); ``p`` (a world's Params);
 ``max_steps``; ``seeds`` uint64[2] (the trial's seed, STREAM_ENV); ``lp`` (alpha, gamma,
@@ -38,23 +40,14 @@ clipped, rewards, n_states (int64). Returns the number of steps run.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
-from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
-from vqe.kernels.lookup import tiles_rows
+from vqe.kernels.index import bucket_coord, list_room
+from vqe.kernels.lookup import qblock_row, radius_row, tiles_rows
 from vqe.kernels.pcg import reset_draws
 from vqe.kernels.rng import step as xstep
-from vqe.kernels.stores import (
-    KIND_LATTICE,
-    KIND_QBLOCK,
-    KIND_RADIUS,
-    KIND_SITES,
-    hash_final,
-    hash_step,
-)
+from vqe.kernels.stores import KIND_LATTICE, KIND_QBLOCK, KIND_RADIUS, KIND_SITES
 from vqe.worlds.classic.dispatch import (
     world_observe,
     world_reset,
@@ -63,7 +56,6 @@ from vqe.worlds.classic.dispatch import (
     world_step,
 )
 
-ORIGIN_RADIUS = 2  # vqe.result.ORIGIN_RADIUS
 KIND_TILES = 4  # vqe.stores.tiles.KIND_TILES
 
 # ctl: the loop's integer state between calls
@@ -111,12 +103,10 @@ def _compile_loop(kind: int):
             raise ValueError(wrong_shape)
         alpha, gamma, epsilon = lp[0], lp[1], lp[2]
         r_sq, q_init = params[0], params[1]
-        r_list = math.sqrt(r_sq) * LIST_SLACK
         touch = int(params[2]) if kind == KIND_RADIUS else 0
         tilings = int(params[2]) if kind == KIND_TILES else 1
         n_buckets = fill.shape[0] - 1
         n_div = nlat[0]
-        mask = np.uint64(table.shape[0] - 1)
         coord = np.empty(dim, dtype=np.int64)
         span = np.empty(dim)
         for d in range(dim):
@@ -185,37 +175,17 @@ def _compile_loop(kind: int):
                             or (kind == KIND_RADIUS and cstart[n_buckets] + list_room(
                                 fill[n_buckets], touch) > cand.shape[0])):
                         break
-                created = False
-                if kind == KIND_LATTICE or kind == KIND_QBLOCK:
+                if kind == KIND_LATTICE:
                     nrow = 0
                     mult = 1
                     for d in range(dim):
-                        coord[d] = min(max(int((u[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
-                        nrow += coord[d] * mult
+                        nrow += min(max(int((u[d] - lo[d]) * inv_w[d]), 0), n_div - 1) * mult
                         mult *= n_div
-                    if kind == KIND_QBLOCK:
-                        h = np.uint64(0)
-                        for d in range(dim):
-                            h = hash_step(h, coord[d])
-                        slot = hash_final(h) & mask
-                        while True:
-                            entry = table[slot]
-                            if entry == 0:
-                                nrow = count[0]
-                                for d in range(dim):
-                                    keys[nrow, d] = coord[d]
-                                table[slot] = nrow + 1
-                                created = True
-                                break
-                            same = True
-                            for d in range(dim):
-                                if keys[entry - 1, d] != coord[d]:
-                                    same = False
-                                    break
-                            if same:
-                                nrow = entry - 1
-                                break
-                            slot = (slot + np.uint64(1)) & mask
+                elif kind == KIND_QBLOCK:  # the agent's lookups (vqe.kernels.lookup)
+                    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+                    nrow = qblock_row(u, lo, inv_w, n_div, keys, table, count, q, visits,
+                                      q_init, rng, coord)
+                    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
                 elif kind == KIND_SITES:
                     if n_div > 0:
                         # a VQE set that forms a lattice (vqe.stores.arrangements.lattice_of)
@@ -251,41 +221,15 @@ def _compile_loop(kind: int):
                             best = dist
                             nrow = np.int64(j)
                 elif kind == KIND_RADIUS:
-                    cell = 0
-                    for d in range(dim):
-                        cell += bucket_coord(u[d], glo[d], ginv[d], gdims[d]) * gstride[d]
-                    best = r_sq
-                    ucell = np.uint64(cell)
-                    start = np.uint64(cstart[ucell])
-                    for m in range(start, start + np.uint64(fill[ucell])):
-                        j = np.uint64(cand[m])
-                        dist = 0.0
-                        for d in range(dim):
-                            diff = u[d] - sites[j, d]
-                            dist += diff * diff
-                        if dist < best or (dist == best and nrow < 0):
-                            best = dist
-                            nrow = np.int64(j)
-                    if nrow < 0:
-                        nrow = count[0]
-                        for d in range(dim):
-                            sites[nrow, d] = u[d]
-                        origin[nrow] = ORIGIN_RADIUS
-                        stage[nrow] = 0
-                        radius_insert(u, nrow, r_list, glo, gh, ginv, gdims, gstride, fill,
-                                      cstart, cand)
-                        created = True
+                    rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
+                    nrow = radius_row(u, sites, origin, stage, glo, gh, ginv, gdims, gstride,
+                                      cstart, cand, fill, count, q, visits, r_sq, q_init, rng)
+                    s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
                 elif kind == KIND_TILES:
                     rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
                     tiles_rows(u, n_div, tilings, keys, table, count, q, visits, q_init, rng,
                                key, nxt)
                     s0, s1, s2, s3 = rng[0], rng[1], rng[2], rng[3]
-                if created:
-                    for b in range(n_actions):
-                        v, s0, s1, s2, s3 = xstep(s0, s1, s2, s3)
-                        q[nrow, b] = v * q_init
-                    visits[nrow] = 0
-                    count[0] = nrow + 1
             if phase == PHASE_STEP_LOOKUP:
                 # ---- the update (thesis 2.4): no bootstrap from a terminal state
                 target = reward
