@@ -6,7 +6,7 @@ compiled world and agent in one call) with the peers' learner (:data:`LEARNER`: 
 gamma 0.99, epsilon 0.1, Q values from 0), continued after a warm-up of ``WARM_EPISODES``
 episodes that pays the compile, and reports the median of ``repeats`` timed runs of
 ``episodes`` episodes each, as ``turns_per_s`` (a step is a turn). ``ratio_to`` is the case's
-speed over ``model2_lattice10``'s in the same run (target 0.5).
+speed over ``model2_lattice10``'s (target 0.5), the median of ratios paired run by run.
 
 :func:`peer_ratios` reads ``results/peers.json`` (benchmarks/peers/README.md): our
 ``mountaincar_lattice20`` steps per second over each peer's (goal 100), and :func:`peer_figure`
@@ -33,6 +33,7 @@ CASES = {
 TARGET_RATIO = 0.5  # of model2_lattice10 in the same run (issue 15, item 6)
 REFERENCE_CASE = "model2_lattice10"
 WARM_EPISODES = 500
+PAIRED_TURNS = 5_000_000  # the reference run before each timed run
 PEER_GOAL = 100.0
 CURVE_TRIALS = 5
 
@@ -55,23 +56,40 @@ def time_case(store: StoreConfig, episodes: int) -> float:
     return (runner.steps_done - steps) / (time.perf_counter() - start)
 
 
+def reference_rate(turns: int = PAIRED_TURNS) -> float:
+    """Turns per second of ``model2_lattice10`` (benchmarks.turns) over ``turns`` turns."""
+    from benchmarks import turns as turn_cases
+
+    env, store, _, _ = turn_cases.CASES[REFERENCE_CASE]
+    return turns / turn_cases.time_case(env, store, turns, fresh=False)
+
+
 def episodic_cases(repeats: int, reference: float | None, only: set[str] | None = None) -> dict:
     """``{case: {turns_per_s (median), runs, episodes, ratio_to}}`` of the CASES (or those in
-    ``only``); prints a line a case."""
+    ``only``); prints a line a case. Each timed run follows a run of ``model2_lattice10``
+    (PAIRED_TURNS turns): ``ratio_to`` holds the median of those paired ratios (this machine's
+    speed moves from minute to minute) and ``of_medians``, the case's median over
+    ``reference``'s (the run's own ``model2_lattice10`` case), when given."""
     out = {}
+    reference_rate(200_000)  # compile
     for name, (store, episodes) in CASES.items():
         if only and name not in only:
             continue
         time_case(store, 100)  # compile
-        runs = [time_case(store, episodes) for _ in range(repeats)]
+        runs, paired = [], []
+        for _ in range(repeats):
+            ref = reference_rate()
+            runs.append(time_case(store, episodes))
+            paired.append(runs[-1] / ref)
         value = statistics.median(runs)
-        out[name] = {"turns_per_s": value, "runs": runs, "episodes": episodes}
-        line = f"{name:22s} {value / 1e6:8.2f} M steps/s"
+        ratio = statistics.median(paired)
+        out[name] = {"turns_per_s": value, "runs": runs, "episodes": episodes,
+                     "ratio_to": {REFERENCE_CASE: ratio, "paired": paired,
+                                  "target": TARGET_RATIO}}
         if reference:
-            out[name]["ratio_to"] = {REFERENCE_CASE: value / reference,
-                                     "target": TARGET_RATIO}
-            line += f" ({value / reference:.2f} of {REFERENCE_CASE}; target {TARGET_RATIO})"
-        print(line, flush=True)
+            out[name]["ratio_to"]["of_medians"] = value / reference
+        print(f"{name:22s} {value / 1e6:8.2f} M steps/s ({ratio:.2f} of {REFERENCE_CASE}, "
+              f"paired; target {TARGET_RATIO})", flush=True)
     return out
 
 
