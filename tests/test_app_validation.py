@@ -28,8 +28,10 @@ CASES = [
     (["env.n_actions=1"], "env.n_actions=1 is out of range: allowed >= 2"),
     (["budget.turns=0"], "budget.turns=0 is out of range: allowed >= 1"),
     (["trials=0"], "trials=0 is out of range: allowed >= 1"),
-    (["+experiment=ch9_nothing"], "unknown experiment 'ch9_nothing': available ch2_qblock"),
-    (["experiment=ch9_nothing"], "unknown experiment 'ch9_nothing': available ch2_qblock"),
+    (["+experiment=ch9_nothing"], "unknown experiment 'ch9_nothing': available beyond_acrobot, "
+     "beyond_cartpole, beyond_mountaincar, beyond_pendulum, ch2_qblock"),
+    (["experiment=ch9_nothing"], "unknown experiment 'ch9_nothing': available beyond_acrobot, "
+     "beyond_cartpole, beyond_mountaincar, beyond_pendulum, ch2_qblock"),
     (["store=kdtree"], "unknown store 'kdtree': available"),
     (["launcher.backend=ray"], "launcher.backend='ray' is out of range: allowed loky"),
     (["launcher.backend=dask"], "launcher.address: required for launcher.backend=dask"),
