@@ -24,9 +24,10 @@ EXTRA = (  # per-job value overrides that must keep Hydra's meaning
 
 
 def composed_both_ways(name: str, k: int = 6):
-    with hydra_compose([f"+experiment={name}"]) as (cfg, loader):
+    main = ["budget=full"] if name.startswith("beyond_") else []  # no thesis budget there
+    with hydra_compose([f"+experiment={name}", *main]) as (cfg, loader):
         jobs = job_overrides(loader, dict(cfg.hydra.sweeper.params or {}),
-                             [f"experiment={name}"])
+                             [f"experiment={name}", *main])
         rng = random.Random(name)
         sample = [[*rng.choice(jobs), *rng.choice(EXTRA)] for _ in range(k)]
         composer = Composer(loader, cfg)

@@ -139,7 +139,7 @@ def test_run_key_is_the_same_in_another_process():
 @pytest.mark.slow
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_points_that_differ_in_a_read_key_have_distinct_keys(name):
-    for budget in ("thesis", "quick"):
+    for budget in ("full" if name.startswith("beyond_") else "thesis", "quick"):
         by_key: dict[str, dict] = {}
         points = sweep_points(f"+experiment={name}", f"budget={budget}")
         for p in points:

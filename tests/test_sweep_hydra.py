@@ -37,7 +37,8 @@ def test_every_experiment_gives_other_sweepers_its_grid():
     register()
     with initialize_config_dir(CONF_DIR, version_base="1.3"):
         for name in EXPERIMENTS:
-            for sweeper, budget in (("basic", "thesis"), ("optuna", "quick")):
+            main = "full" if name.startswith("beyond_") else "thesis"  # beyond_*: no thesis
+            for sweeper, budget in (("basic", main), ("optuna", "quick")):
                 cfg = compose("config", return_hydra_config=True, overrides=[
                     f"hydra/sweeper={sweeper}", f"budget={budget}", f"experiment={name}"])
                 assert cfg.hydra.sweeper._target_ == SWEEPERS[sweeper]
