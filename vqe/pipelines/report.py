@@ -159,6 +159,9 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
                          f"{_md(why) or '-'} |")
         lines.append("")
     lines += _pairing_md(claim_list)
+    from .beyond import section
+
+    lines += section(records)
     lines += ["## Records", "", _frame_md(summary(records)), ""]
     if figure_list:
         lines += ["## Figures", ""]
