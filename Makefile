@@ -91,7 +91,17 @@ ui: $(STAMP) ## MLflow UI over results/mlflow.db (RESULTS=, UI_PORT=5000) on 127
 	  $(BIN)/mlflow ui --host 127.0.0.1 --port $(UI_PORT) \
 	  --backend-store-uri sqlite:///$(abspath $(RESULTS))/mlflow.db
 
-.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui
+# The multiverse of readings (issue 17, vqe/multiverse.py): every claim's experiment under other
+# readings of what the thesis leaves open, then the robustness table and figure. Its own budget:
+# reduced (the default here, well under 30 minutes on 2 cores), or BUDGET=thesis. JOBS: workers.
+JOBS ?= 2
+MV_BUDGET = $(if $(and $(filter-out file,$(origin BUDGET)),$(filter thesis,$(BUDGET))),thesis,reduced)
+
+multiverse: $(STAMP) ## every claim under other readings (reduced budget; BUDGET=thesis) -> RESULTS/multiverse
+	$(BIN)/python -m vqe.multiverse run --budget $(MV_BUDGET) --root $(RESULTS)/multiverse --jobs $(JOBS)
+	$(BIN)/python -m vqe.pipelines.robustness --root $(RESULTS)/multiverse --budget $(MV_BUDGET)
+
+.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui multiverse
 
 clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache

@@ -14,13 +14,16 @@ import sys
 import time
 from pathlib import Path
 
-from . import chapters, report
+from . import chapters, report, robustness
 from .load import load_records
 
 
 def run(target: str, results: str | Path = "results", budget: str | None = None,
-        out: str | Path | None = None, quiet: bool = False) -> dict:
-    """Draw ``target``'s figures (none for "report") and write the report; returns the paths."""
+        out: str | Path | None = None, quiet: bool = False,
+        multiverse: str | Path | None = None) -> dict:
+    """Draw ``target``'s figures (none for "report") and write the report; returns the paths.
+    The report's robustness section reads ``multiverse`` (default ``<results>/multiverse``,
+    written by ``make multiverse``) when it holds an evaluated multiverse."""
     results = Path(results)
     out = Path(out) if out else results / "figures"
     names = chapters.NAMES if target == "all" else (() if target == "report" else (target,))
@@ -37,7 +40,10 @@ def run(target: str, results: str | Path = "results", budget: str | None = None,
             for f in made:
                 print(f"  {f.png}")
     claim_list = report.evaluate(df, budget)
-    md, page = report.write(claim_list, df, results, str(results), figs)
+    root = Path(multiverse) if multiverse else results / "multiverse"
+    md, page = report.write(claim_list, df, results, str(results), figs,
+                            robustness.section_md(root, results),
+                            robustness.section_html(root, results))
     if not quiet:
         for c in claim_list:
             print(f"  {c.cid:>3}  {c.verdict:<15} ({c.budget or '-'})")
@@ -54,9 +60,12 @@ def main(argv=None) -> int:
     ap.add_argument("--budget", default=None, choices=("thesis", "quick"),
                     help="budget to read (default: thesis where recorded, else quick)")
     ap.add_argument("--out", default=None, help="figure root (default: <results>/figures)")
+    ap.add_argument("--multiverse", default=None,
+                    help="multiverse root for the robustness section (default: "
+                         "<results>/multiverse)")
     args = ap.parse_args(argv)
     try:
-        run(args.target, args.results, args.budget, args.out)
+        run(args.target, args.results, args.budget, args.out, multiverse=args.multiverse)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -81,8 +81,10 @@ def _md(text: str) -> str:
 
 
 def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: str,
-             figure_list: Sequence = (), base: Path | None = None) -> str:
-    """The report as Markdown."""
+             figure_list: Sequence = (), base: Path | None = None,
+             sections: Sequence[str] = ()) -> str:
+    """The report as Markdown; ``sections``: further lines before the records (the
+    multiverse's robustness section, pipelines.robustness.section_md)."""
     lines = ["# Claims report: does the thesis reproduce?", "",
              f"Records: `{results}`. Every number is computed from the records by `pipelines` "
              "(definitions: docs/interpretations.md, figures and claims); verdict rules are in "
@@ -109,6 +111,7 @@ def markdown(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results:
                          f"{_md(k.test or '-')} | {k.p_text()} | {k.n or '-'} | {k.verdict} | "
                          f"{_md(_why(c, k)) or '-'} |")
         lines.append("")
+    lines += list(sections)
     lines += ["## Records", "", _frame_md(summary(records)), ""]
     if figure_list:
         lines += ["## Figures", ""]
@@ -138,8 +141,9 @@ def _badge(verdict: str) -> str:
 
 
 def to_html(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: str,
-            figure_list: Sequence = (), base: Path | None = None) -> str:
-    """The report as a standalone HTML page (same content as the Markdown, plus thumbnails)."""
+            figure_list: Sequence = (), base: Path | None = None, section: str = "") -> str:
+    """The report as a standalone HTML page (same content as the Markdown, plus thumbnails);
+    ``section``: HTML before the records (pipelines.robustness.section_html)."""
     e = html.escape
     rows = []
     for c in claim_list:
@@ -177,6 +181,8 @@ def to_html(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: 
                          f"<td>{k.p_text()}</td><td>{k.n or '-'}</td><td>{_badge(k.verdict)}</td>"
                          f"<td>{e(_why(c, k)) or '-'}</td></tr>")
         parts.append("</table>")
+    if section:
+        parts.append(section)
     table = summary(records)
     parts.append("<h2>Records</h2>" + (table.to_html(index=False, border=0) if len(table)
                                         else "<p>No records found.</p>"))
@@ -192,11 +198,13 @@ def to_html(claim_list: Sequence[claims.Claim], records: pd.DataFrame, results: 
 
 
 def write(claim_list: Sequence[claims.Claim], records: pd.DataFrame, out: str | Path,
-          results: str = "results", figure_list: Sequence = ()) -> tuple[Path, Path]:
-    """Write ``<out>/report.md`` and ``<out>/report.html``; returns both paths."""
+          results: str = "results", figure_list: Sequence = (), sections: Sequence[str] = (),
+          section_html: str = "") -> tuple[Path, Path]:
+    """Write ``<out>/report.md`` and ``<out>/report.html``; returns both paths. ``sections``
+    and ``section_html``: the robustness section (pipelines.robustness), if any."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     md, page = out / "report.md", out / "report.html"
-    md.write_text(markdown(claim_list, records, results, figure_list, out))
-    page.write_text(to_html(claim_list, records, results, figure_list, out))
+    md.write_text(markdown(claim_list, records, results, figure_list, out, sections))
+    page.write_text(to_html(claim_list, records, results, figure_list, out, section_html))
     return md, page
