@@ -4,7 +4,9 @@ directly from each reading's records (vqe/multiverse.py, vqe/pipelines/robustnes
 
 from __future__ import annotations
 
+import json
 import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -47,6 +49,21 @@ def test_a_choice_only_reaches_the_experiments_that_read_it():
     lines = mv.budget_lines(mv.BUDGETS["reduced"], "ch4_lattice", by_id["episodes_2"])
     e, t = mv.BUDGETS["reduced"].sizes["ch4_lattice"]
     assert f"budget.episodes={2 * e}" in lines and f"budget.turns={t // 2}" in lines
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_the_calibrated_reading_is_the_shipped_search_s_choice():
+    """CALIBRATED is the search's nearest level to the target (results/multiverse/
+    calibration.json, written by python -m vqe.multiverse calibrate), a bait size only."""
+    data = json.loads((ROOT / "results" / "multiverse" / "calibration.json").read_text())
+    levels = {row["bait_half"]: row["level"] for row in data["search"]}
+    nearest = min(levels, key=lambda b: abs(levels[b] - data["target"]))
+    assert data["chosen"] == {"bait": nearest} == mv.CALIBRATED
+    cal = next(r for r in mv.readings() if r.kind == "calibrated")
+    assert mv.overrides(cal, "ch4_lattice") == [f"env.bait_half={nearest:g}"]
+    assert mv.overrides(cal, "ch5_m2_noise") == []  # Model II's disc is the thesis's
 
 
 def test_the_shipped_records_are_refused_as_a_root():
@@ -123,3 +140,10 @@ def test_a_two_reading_multiverse_end_to_end(tmp_path, monkeypatch):
     md = "\n".join(robustness.section_md(root, tmp_path))
     assert "Robustness across readings" in md and "| C6 |" in md
     assert robustness.section_md(tmp_path / "nothing") == []
+    # the claims report carries the section (python -m pipelines report --multiverse ROOT)
+    from vqe.pipelines.__main__ import run as pipelines_run
+
+    made = pipelines_run("report", tmp_path / "results", multiverse=root, quiet=True)
+    page_md, page_html = (p.read_text() for p in made["report"])
+    assert "## Robustness across readings" in page_md and "robustness_tiny.png" in page_md
+    assert "<h2>Robustness across readings" in page_html

@@ -72,6 +72,23 @@ def test_integration_that_never_started_is_inconclusive():
     assert all("never started" in k.note for k in c10.checks)
 
 
+def test_integration_that_merged_within_an_episode_is_judged():
+    """Episode-end state counts can stay below merge_min_added (300) while integration adds to
+    300 and merges inside one episode (the shipped thesis records: peaks 178-299, 131 merges a
+    trial): the merges recorded say it started, so C10's checks are computed."""
+    df = load.tidy(synthetic.make_records(experiments=["ch7_integration"]))
+    rows = df["store_name"] == "integration"
+    df.loc[rows, "n_states"] = df.loc[rows, "n_states"].clip(upper=250)
+    df["extra_merged"] = 0.0
+    df.loc[rows & (df["episode"] == 1), "extra_merged"] = 131.0
+    c10 = next(c for c in report.evaluate(df) if c.cid == "C10")
+    assert not any("never started" in k.note for k in c10.checks)
+    assert all(k.effect_text() != "-" for k in c10.checks)
+    df["extra_merged"] = 0.0  # no merge anywhere: never started
+    c10 = next(c for c in report.evaluate(df) if c.cid == "C10")
+    assert all("never started" in k.note for k in c10.checks)
+
+
 def test_report_lists_each_claim_with_its_computed_verdict(effect, null, tmp_path):
     df = load.tidy(synthetic.make_records(effect=False, seed=1, experiments=["ch4_lattice"]))
     md, page = report.write(null, df, tmp_path)

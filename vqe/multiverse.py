@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -267,7 +268,7 @@ def _calibrated_values() -> dict:
 # results/multiverse/calibration.json and .md): the ch4_lattice baseline (both sizes, last
 # 25 % of episodes, thesis budget) at about 1500 rewards per episode. Only world details, only
 # the baseline level: no compared effect entered the choice.
-CALIBRATED: dict = {"bait": 2.0}
+CALIBRATED: dict = {"bait": 1.5}
 
 
 def readings(n_joint: int = N_JOINT, seed: int = JOINT_SEED) -> list[Reading]:
@@ -386,7 +387,7 @@ def run(budget: str = "reduced", root: str | Path = DEFAULT_ROOT, claims: Sequen
     todo = plan(budget, root, claims, only, jobs, tracking, reading_list, extra)
     seconds: dict[str, dict[str, float]] = {}
     failed = []
-    t_all = time.perf_counter()
+    t_all, cpu0, load0 = time.perf_counter(), _cpu(), os.getloadavg()
     for i, (r, e, argv) in enumerate(todo, 1):
         if not quiet:
             print(f"== multiverse {i}/{len(todo)}: {r.id} / {e}", flush=True)
@@ -397,16 +398,26 @@ def run(budget: str = "reduced", root: str | Path = DEFAULT_ROOT, claims: Sequen
             failed.append({"reading": r.id, "experiment": e, "status": status})
             if status == 2:  # a configuration mistake: every later sweep would repeat it
                 break
-    total = time.perf_counter() - t_all
+    total, cpu = time.perf_counter() - t_all, _cpu() - cpu0
     out = Path(root) / budget / "timings.json"
     old = json.loads(out.read_text()) if out.is_file() else {}
     merged = old.get("seconds", {})
     for rid, per in seconds.items():
         merged.setdefault(rid, {}).update(per)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"seconds": merged, "last_run_s": round(total, 1),
-                               "last_run_sweeps": len(todo)}, indent=1, sort_keys=True) + "\n")
-    return {"sweeps": len(todo), "seconds": seconds, "failed": failed, "total_s": total}
+    last = {"wall_s": round(total, 1), "cpu_s": round(cpu, 1), "sweeps": len(todo),
+            "jobs": jobs, "extra": list(extra),
+            "load_average": [round(x, 2) for x in (*load0, *os.getloadavg())]}
+    out.write_text(json.dumps({"seconds": merged, "last_run": last}, indent=1,
+                              sort_keys=True) + "\n")
+    return {"sweeps": len(todo), "seconds": seconds, "failed": failed, "total_s": total,
+            "cpu_s": cpu}
+
+
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (serial backend: every trial)."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 # ---- calibration -------------------------------------------------------------------------
@@ -454,9 +465,7 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
             f"budget.episodes={CALIBRATION_EPISODES}", f"trials={CALIBRATION_TRIALS}",
             "store.n=10,15", "env.bait_half=" + ",".join(f"{b:g}" for b in CALIBRATION_GRID),
             *where]
-    t0 = time.perf_counter()
     status = vqe_main(argv)
-    wall = time.perf_counter() - t0
     if status != 0:
         raise SystemExit(status)
     records = load_records(folder, "ch4_lattice")
@@ -466,12 +475,17 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
     if verify:  # the chosen width at the thesis budget itself (400 episodes, 10 trials)
         argv_v = ["-m", "experiment=ch4_lattice", "budget=thesis", "store.n=10,15",
                   f"env.bait_half={chosen:g}", *where]
-        t1 = time.perf_counter()
         if vqe_main(argv_v) != 0:
             raise SystemExit(1)
-        wall += time.perf_counter() - t1
         records = load_records(folder, "ch4_lattice")
-        check = calibration_level(records[records["budget"] == "thesis"])[float(chosen)]
+        at_thesis = records[records["budget"] == "thesis"]
+        check = calibration_level(at_thesis)[float(chosen)]
+        from vqe.pipelines import ch4
+
+        c2 = ch4.score(at_thesis, "thesis")[0]
+        check["C2"] = c2.verdict
+        check["C2 checks"] = "; ".join(f"{k.name}: {k.verdict} ({k.effect_text()})"
+                                       for k in c2.checks)
     data = {"target": CALIBRATION_TARGET, "key": "env.bait_half", "choice": "bait",
             "statistic": "ch4_lattice, Q-Table n = 10 and 15: per-trial mean reward per episode "
                          "over the last 25 % of episodes, mean over trials, then over both sizes",
@@ -479,7 +493,10 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
                        "trials": CALIBRATION_TRIALS},
             "search": [{"bait_half": b, **v} for b, v in sorted(levels.items())],
             "chosen": {"bait": chosen}, "thesis_budget_check": check,
-            "wall_s": round(wall, 1), "command": argv[:-len(where)]}
+            # trial seconds from the records (sum of episode seconds), whatever run made them
+            "trial_seconds": {b: round(float(records[records["budget"] == b]["seconds"].sum()),
+                                       1) for b in sorted(set(records["budget"]))},
+            "command": argv[:-len(where)]}
     (root / "calibration.json").write_text(json.dumps(data, indent=1) + "\n")
     lines = ["# Calibrated reading (issue 17)", "",
              f"Target: the chapter 4 baseline lattices at about {CALIBRATION_TARGET:g} rewards "
@@ -497,7 +514,10 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
     if check is not None:
         lines += ["", f"At the thesis budget itself (400 episodes x 10^5 turns, 10 trials, "
                   f"`budget=thesis env.bait_half={chosen:g}`): " + ", ".join(
-                      f"{k} {v:g}" for k, v in check.items()) + "."]
+                      f"{k} {v:g}" for k, v in check.items() if not k.startswith("C2")) + ".",
+                  "", f"C2 under the calibrated reading at the thesis budget: **{check['C2']}** "
+                  f"({check['C2 checks']}). Its level check holds by construction (it is the "
+                  "calibration target); the 10x10-faster check is a test."]
     lines += ["", f"Chosen: env.bait_half = {chosen:g} (Model I and the bait world; Model II's "
               "disc radius stays at th. Table 6.2's 5). The reading `calibrated` in "
               "`vqe/multiverse.py` (CALIBRATED) holds it.", ""]
@@ -526,6 +546,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_run.add_argument("--only", default="", help="reading ids, comma-separated")
     p_run.add_argument("--claims", default="", help="claim ids, comma-separated (default all)")
     p_run.add_argument("--no-tracking", action="store_true", help="no MLflow")
+    p_run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                       help="a further override for every sweep (launcher.backend=serial)")
     sub.add_parser("list", help="print the readings and their overrides")
     p_cal = sub.add_parser("calibrate", help="the calibrated reading's search (ch4_lattice)")
     p_cal.add_argument("--root", default=DEFAULT_ROOT)
@@ -548,7 +570,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         print(f"vqe.multiverse: error: unknown claim or reading {unknown[0]!r}", file=sys.stderr)
         return 2
-    out = run(args.budget, args.root, claims, split, args.jobs, not args.no_tracking)
+    out = run(args.budget, args.root, claims, split, args.jobs, not args.no_tracking,
+              extra=args.set)
     print(f"multiverse: {out['sweeps']} sweeps in {out['total_s']:.0f} s; failed: "
           f"{len(out['failed'])}")
     return 1 if out["failed"] else 0

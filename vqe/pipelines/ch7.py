@@ -52,7 +52,10 @@ def score(df: pd.DataFrame, budget: str | None = None) -> list[claims.Claim]:
     runs = sub[sub["method"] == "integration"]
     peak = per_trial(runs, [], "n_states", "all", how="max")
     start = _start_threshold(runs)
-    if len(peak) and start is not None and (peak["value"] < start).all():
+    # state counts are read at episode ends: integration can add up to merge_min_added and
+    # merge within one episode, so a peak below it is "never started" only without merges
+    merged = float(runs["extra_merged"].fillna(0).sum()) if "extra_merged" in runs else 0.0
+    if len(peak) and start is not None and (peak["value"] < start).all() and merged == 0:
         note = (f"integration never started: no trial reached store.adapt.merge_min_added = "
                 f"{start:g} states (peak {peak['value'].max():g}); the run is too short")
         checks = [claims.Check(n, d, claims.INCONCLUSIVE, note=note) for n, d in (

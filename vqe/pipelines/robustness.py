@@ -57,16 +57,17 @@ def verdict_table(root: str | Path, budget: str = "reduced",
                   reading_list: Sequence[mv.Reading] | None = None,
                   claim_ids: Sequence[str] = ()) -> pd.DataFrame:
     """One row per (reading, claim): the verdict, whether the reading ran it (``ran``), and
-    the checks' verdicts ("name: verdict; ..."). Readings without a records folder are left
-    out; a claim a reading does not move copies the pinned row (``ran`` False)."""
+    the checks' verdicts ("name: verdict; ..."). A reading whose records folder is missing is
+    left out (not run yet), unless it moves none of the claims; a claim a reading does not move
+    copies the pinned row (``ran`` False)."""
     wanted = list(claim_ids or mv.CLAIMS)
     rows = []
     pinned: dict[str, tuple[str, str]] = {}
     for r in reading_list or mv.readings():
         folder = mv.results_dir(root, budget, r)
-        if not folder.is_dir():
-            continue
         mine = [c for c in wanted if r.kind == "pinned" or applies(r, c)]
+        if mine and not folder.is_dir():
+            continue  # not run (yet)
         scored = claim_verdicts(load_records(folder), mine) if mine else {}
         for c in wanted:
             if c in scored:
@@ -195,8 +196,8 @@ INTRO = ("Each claim's experiment rerun under other readings of the details the 
          "rewards per episode); it was calibrated on that baseline level only, never on a "
          "compared effect (the search: `{root}/calibration.md`). Not varied (not configuration "
          "keys yet): {not_varied}. At a budget other than the thesis's, absolute levels are "
-         "not judged (C2, C3 at most inconclusive) and 3 trials a point decide only large "
-         "effects.")
+         "not judged (C2, C3 at most inconclusive), the claims' windows are shorter, and 4 "
+         "trials a point decide only large effects.")
 
 
 def _stored(root: Path) -> list[tuple[str, pd.DataFrame]]:
