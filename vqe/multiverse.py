@@ -26,7 +26,12 @@ grids. Command line::
 
     python -m vqe.multiverse run [--budget reduced|thesis] [--root results/multiverse]
                                  [--jobs N] [--only ID[,ID]] [--claims C2,C3]
+                                 [--set launcher.backend=serial ...]
     python -m vqe.multiverse list            # the readings and their overrides
+    python -m vqe.multiverse calibrate       # the calibrated reading's search (chapter 4)
+    python -m pipelines.robustness           # then: the table, the figure, multiverse.md
+
+``make multiverse`` runs the first and the last (``BUDGET=thesis``, ``JOBS=2``).
 
 Never point ``--root`` into ``results/thesis`` (the shipped records).
 """
@@ -249,19 +254,15 @@ class Reading:
         return self.values.get(choice, CHOICE[choice].pinned)
 
     def label(self) -> str:
+        """``choice=value, ...`` of what it moves (the pinned one: its id)."""
         if not self.values:
             return self.id
-        return ", ".join(f"{k}={_text(v)}" for k, v in self.values.items())
+        text = ", ".join(f"{k}={_text(v)}" for k, v in self.values.items())
+        return f"calibrated: {text}" if self.kind == "calibrated" else text
 
 
 def _text(v) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
-
-
-def _calibrated_values() -> dict:
-    """The calibrated reading's values: ``results/multiverse/calibration.json`` if shipped,
-    else the values recorded below (the search that chose them is in that file)."""
-    return dict(CALIBRATED)
 
 
 # Chosen by the calibration search (python -m vqe.multiverse calibrate; its table is in
@@ -285,7 +286,7 @@ def readings(n_joint: int = N_JOINT, seed: int = JOINT_SEED) -> list[Reading]:
             if v != c.pinned:
                 picks[c.id] = v
         out.append(Reading(f"joint_{i + 1:02d}", "joint", picks))
-    out.append(Reading("calibrated", "calibrated", _calibrated_values()))
+    out.append(Reading("calibrated", "calibrated", dict(CALIBRATED)))
     return out
 
 
@@ -369,10 +370,14 @@ def plan(budget: str = "reduced", root: str | Path = DEFAULT_ROOT, claims: Seque
 
 
 def _refuse_thesis(root: Path) -> None:
-    shipped = Path(DEFAULT_ROOT).resolve().parent / "thesis"
-    if root.resolve() == shipped or shipped in root.resolve().parents:
-        raise SystemExit(f"vqe.multiverse: error: --root {root} is inside the shipped records "
-                         f"({shipped}); choose another folder")
+    """The shipped thesis records (``results/thesis`` here or beside the package) are never
+    written to."""
+    here = Path(root).resolve()
+    for shipped in (Path(DEFAULT_ROOT).resolve().parent / "thesis",
+                    Path(__file__).resolve().parents[1] / "results" / "thesis"):
+        if here == shipped or shipped in here.parents:
+            raise SystemExit(f"vqe.multiverse: error: --root {root} is inside the shipped "
+                             f"records ({shipped}); choose another folder")
 
 
 def run(budget: str = "reduced", root: str | Path = DEFAULT_ROOT, claims: Sequence[str] = (),
@@ -429,6 +434,7 @@ CALIBRATION_TARGET = 1500.0
 CALIBRATION_GRID = (1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0)  # env.bait_half
 CALIBRATION_EPISODES = 60  # of 10^5 turns: the pinned level settles by episode ~50 (of 400)
 CALIBRATION_TRIALS = 3
+CALIBRATION_RADIUS_TRIALS = 5  # C3's check under the calibrated reading (thesis budget)
 
 
 def calibration_level(df) -> dict[float, dict[str, float]]:
@@ -475,17 +481,22 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
     if verify:  # the chosen width at the thesis budget itself (400 episodes, 10 trials)
         argv_v = ["-m", "experiment=ch4_lattice", "budget=thesis", "store.n=10,15",
                   f"env.bait_half={chosen:g}", *where]
-        if vqe_main(argv_v) != 0:
+        # and C3 under it: VQE with radius 0.045 against that 15 x 15 lattice (fewer trials:
+        # a radius trial at 4 10^7 turns is the longest of chapter 4)
+        argv_r = ["-m", "experiment=ch4_radius", "budget=thesis", "store.radius=0.045",
+                  f"env.bait_half={chosen:g}", f"trials={CALIBRATION_RADIUS_TRIALS}", *where]
+        if vqe_main(argv_v) != 0 or vqe_main(argv_r) != 0:
             raise SystemExit(1)
-        records = load_records(folder, "ch4_lattice")
+        records = load_records(folder)
         at_thesis = records[records["budget"] == "thesis"]
-        check = calibration_level(at_thesis)[float(chosen)]
+        check = calibration_level(at_thesis[at_thesis["experiment"] == "ch4_lattice"])[
+            float(chosen)]
         from vqe.pipelines import ch4
 
-        c2 = ch4.score(at_thesis, "thesis")[0]
-        check["C2"] = c2.verdict
-        check["C2 checks"] = "; ".join(f"{k.name}: {k.verdict} ({k.effect_text()})"
-                                       for k in c2.checks)
+        for claim in ch4.score(at_thesis, "thesis"):
+            check[claim.cid] = claim.verdict
+            check[f"{claim.cid} checks"] = "; ".join(
+                f"{k.name}: {k.verdict} ({k.effect_text()})" for k in claim.checks)
     data = {"target": CALIBRATION_TARGET, "key": "env.bait_half", "choice": "bait",
             "statistic": "ch4_lattice, Q-Table n = 10 and 15: per-trial mean reward per episode "
                          "over the last 25 % of episodes, mean over trials, then over both sizes",
@@ -514,10 +525,17 @@ def calibrate(root: str | Path = DEFAULT_ROOT, jobs: int = 1, tracking: bool = T
     if check is not None:
         lines += ["", f"At the thesis budget itself (400 episodes x 10^5 turns, 10 trials, "
                   f"`budget=thesis env.bait_half={chosen:g}`): " + ", ".join(
-                      f"{k} {v:g}" for k, v in check.items() if not k.startswith("C2")) + ".",
+                      f"{k} {v:g}" for k, v in check.items() if not k.startswith("C")) + ".",
                   "", f"C2 under the calibrated reading at the thesis budget: **{check['C2']}** "
                   f"({check['C2 checks']}). Its level check holds by construction (it is the "
-                  "calibration target); the 10x10-faster check is a test."]
+                  "calibration target); the 10x10-faster check is a test.", "",
+                  f"C3 under the calibrated reading at the thesis budget "
+                  f"({CALIBRATION_RADIUS_TRIALS} radius trials against the 10 lattice trials "
+                  f"above): **{check['C3']}** ({check['C3 checks']}). Nothing of C3 entered "
+                  "the calibration."]
+    lines += ["", "Trial seconds (sum of the records' episode seconds, one worker): " + ", ".join(
+        f"{b} {v:g} s" for b, v in data["trial_seconds"].items()) + " (`custom`: the search; "
+        "`thesis`: the check at the thesis budget)."]
     lines += ["", f"Chosen: env.bait_half = {chosen:g} (Model I and the bait world; Model II's "
               "disc radius stays at th. Table 6.2's 5). The reading `calibrated` in "
               "`vqe/multiverse.py` (CALIBRATED) holds it.", ""]

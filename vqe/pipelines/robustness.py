@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import argparse
 import html
+import json
 import os
+import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from vqe import multiverse as mv
@@ -68,7 +71,8 @@ def verdict_table(root: str | Path, budget: str = "reduced",
         mine = [c for c in wanted if r.kind == "pinned" or applies(r, c)]
         if mine and not folder.is_dir():
             continue  # not run (yet)
-        scored = claim_verdicts(load_records(folder), mine) if mine else {}
+        with np.errstate(divide="ignore", invalid="ignore"):  # a group of zeros: 0 / 0
+            scored = claim_verdicts(load_records(folder), mine) if mine else {}
         for c in wanted:
             if c in scored:
                 k = scored[c]
@@ -95,7 +99,9 @@ def summary(table: pd.DataFrame) -> pd.DataFrame:
         counted = t[t["ran"]]
         n = len(counted)
         flips = t[(t["kind"] == "one") & t["ran"] & (t["verdict"] != pinned)]
-        cal = t[t["kind"] == "calibrated"]["verdict"]
+        cal = t[t["kind"] == "calibrated"]
+        cal_text = "-" if cal.empty else cal["verdict"].iloc[0] + (
+            "" if bool(cal["ran"].iloc[0]) else " (not rerun: = pinned)")
         rows.append({
             "claim": cid, "pinned": pinned, "readings": n,
             "reproduced": int((counted["verdict"] == claims.REPRODUCED).sum()),
@@ -105,7 +111,7 @@ def summary(table: pd.DataFrame) -> pd.DataFrame:
             "flipped by (one at a time)": "; ".join(
                 f"{lab} -> {v}" for lab, v in zip(flips["label"], flips["verdict"],
                                                   strict=True)) or "none",
-            "calibrated": cal.iloc[0] if len(cal) else "-"})
+            "calibrated": cal_text})
     return pd.DataFrame(rows)
 
 
@@ -200,6 +206,26 @@ INTRO = ("Each claim's experiment rerun under other readings of the details the 
          "trials a point decide only large effects.")
 
 
+def calibration_lines(root: Path) -> list[str]:
+    """The calibrated reading at the thesis budget (``<root>/calibration.json``: C2, C3)."""
+    f = Path(root) / "calibration.json"
+    if not f.is_file():
+        return []
+    data = json.loads(f.read_text())
+    check = data.get("thesis_budget_check") or {}
+    chosen = ", ".join(f"{k}={v:g}" for k, v in data["chosen"].items())
+    lines = [f"**Calibrated reading** ({chosen}, `{data['key']}`), searched on the chapter 4 "
+             f"baseline level only (target {data['target']:g} rewards per episode; "
+             f"`{Path(root) / 'calibration.md'}`)."]
+    if "level" in check:
+        lines[0] += (f" At the thesis budget the baseline collects {check['level']:g} "
+                     "(the calibrated quantity, so C2's level check holds by construction); "
+                     "the claims tested there under it:")
+        lines += [""] + [f"- {c}: **{check[c]}** ({check[c + ' checks']})"
+                         for c in ("C2", "C3") if c in check]
+    return [*lines, ""]
+
+
 def _stored(root: Path) -> list[tuple[str, pd.DataFrame]]:
     out = []
     for b in mv.BUDGETS:
@@ -218,7 +244,8 @@ def section_md(root: str | Path, base: Path | None = None) -> list[str]:
     if not stored:
         return []
     lines = ["## Robustness across readings (the multiverse)", "",
-             INTRO.format(root=root, not_varied="; ".join(mv.NOT_VARIED)), ""]
+             INTRO.format(root=root, not_varied="; ".join(mv.NOT_VARIED)), "",
+             *calibration_lines(root)]
     for b, table in stored:
         png = root / b / f"robustness_{b}.png"
         rel = os.path.relpath(png, base) if base is not None else str(png)
@@ -233,8 +260,13 @@ def section_html(root: str | Path, base: Path | None = None) -> str:
     if not stored:
         return ""
     e = html.escape
-    parts = ["<h2>Robustness across readings (the multiverse)</h2>",
-             f"<p>{e(INTRO.format(root=root, not_varied='; '.join(mv.NOT_VARIED)))}</p>"]
+    intro = e(INTRO.format(root=root, not_varied="; ".join(mv.NOT_VARIED)))
+    intro = re.sub(r"`([^`]*)`", r"<code>\1</code>", intro.replace("**", ""))
+    parts = ["<h2>Robustness across readings (the multiverse)</h2>", f"<p>{intro}</p>"]
+    cal = calibration_lines(root)
+    if cal:
+        items = "".join(f"<li>{e(x[2:])}</li>" for x in cal if x.startswith("- "))
+        parts.append(f"<p>{e(cal[0]).replace('**', '')}</p><ul>{items}</ul>")
     for b, table in stored:
         parts.append(f"<h3>Budget: {e(b)}</h3>")
         parts.append(summary(table).to_html(index=False, border=0))
@@ -263,6 +295,7 @@ def write(root: str | Path = mv.DEFAULT_ROOT, budget: str = "reduced",
     md = root / "multiverse.md"
     lines = ["# The multiverse of readings (issue 17)", "",
              INTRO.format(root=root, not_varied="; ".join(mv.NOT_VARIED)), "",
+             *calibration_lines(root),
              "Readings (`python -m vqe.multiverse list` prints their override lines):", "",
              *_md_frame(pd.DataFrame([{"reading": r.id, "kind": r.kind, "choices": r.label()}
                                       for r in (reading_list or mv.readings())])), ""]
