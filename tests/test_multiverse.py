@@ -93,6 +93,26 @@ def test_every_reading_composes_for_every_experiment(experiment):
         assert {p.cfg.budget.name for p in points} == {"custom"}
 
 
+def test_the_summary_counts_only_the_readings_that_rerun_a_claim():
+    """A hand-made verdict table: counts over ran rows, flips are one-at-a-time readings whose
+    verdict differs from pinned's, an inherited calibrated verdict is marked."""
+    R, N, inc = claims.REPRODUCED, claims.NOT_REPRODUCED, claims.INCONCLUSIVE
+    rows = [("pinned", "pinned", "pinned", "C4", R, True),
+            ("step_3", "one", "step=3", "C4", N, True),
+            ("step_8", "one", "step=8", "C4", R, True),
+            ("blocks_20", "one", "blocks=20", "C4", R, False),
+            ("joint_01", "joint", "step=3, q_init=0", "C4", inc, True),
+            ("calibrated", "calibrated", "calibrated: bait=1.5", "C4", R, False)]
+    table = pd.DataFrame([dict(zip(["reading", "kind", "label", "claim", "verdict", "ran"], r,
+                                   strict=True)) for r in rows]).assign(checks="")
+    s = robustness.summary(table).iloc[0]
+    assert (s["readings"], s["reproduced"], s["not reproduced"], s["inconclusive"]) == (4, 2, 1, 1)
+    assert s["flipped by (one at a time)"] == "step=3 -> not reproduced"
+    assert s["calibrated"] == "reproduced (not rerun: = pinned)"
+    letters = robustness.matrix(table)["C4"].tolist()
+    assert letters == ["R", "N", "R", "r", "I", "r"]
+
+
 TINY = mv.Budget("tiny", "quick", {"ch5_m2_noise": (4, 1500)}, 3)
 
 
