@@ -27,7 +27,7 @@ grids. Command line::
     python -m vqe.multiverse run [--budget reduced|thesis] [--root results/multiverse]
                                  [--jobs N] [--only ID[,ID]] [--claims C2,C3]
                                  [--set launcher.backend=serial ...]
-    python -m vqe.multiverse list            # the readings and their overrides
+    python -m vqe.multiverse list [--lines]  # the readings (and their override lines)
     python -m vqe.multiverse calibrate       # the calibrated reading's search (chapter 4)
     python -m pipelines.robustness           # then: the table, the figure, multiverse.md
 
@@ -566,7 +566,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p_run.add_argument("--no-tracking", action="store_true", help="no MLflow")
     p_run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                        help="a further override for every sweep (launcher.backend=serial)")
-    sub.add_parser("list", help="print the readings and their overrides")
+    p_list = sub.add_parser("list", help="print the readings (--lines: their overrides)")
+    p_list.add_argument("--lines", action="store_true",
+                        help="each reading's override lines per experiment it reruns")
     p_cal = sub.add_parser("calibrate", help="the calibrated reading's search (ch4_lattice)")
     p_cal.add_argument("--root", default=DEFAULT_ROOT)
     p_cal.add_argument("--jobs", type=int, default=1)
@@ -574,6 +576,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.cmd == "list":
         for row in describe():
             print(f"{row['id']:<22} {row['kind']:<10} {row['label']}")
+            for e, lines in row["overrides"].items() if args.lines else ():
+                print(f"    {e:<18} {' '.join(lines) or '(budget lines only)'}")
         for name, why in NOT_VARIED.items():
             print(f"(not varied) {name}: {why}")
         return 0

@@ -296,12 +296,22 @@ def write(root: str | Path = mv.DEFAULT_ROOT, budget: str = "reduced",
     lines = ["# The multiverse of readings (issue 17)", "",
              INTRO.format(root=root, not_varied="; ".join(mv.NOT_VARIED)), "",
              *calibration_lines(root),
-             "Readings (`python -m vqe.multiverse list` prints their override lines):", "",
+             "Readings (`python -m vqe.multiverse list --lines` prints their override lines per "
+             "experiment; a joint reading's epsilon is not read where it also picks softmax):", "",
              *_md_frame(pd.DataFrame([{"reading": r.id, "kind": r.kind, "choices": r.label()}
                                       for r in (reading_list or mv.readings())])), ""]
     for b, t in _stored(root):
         png = root / b / f"robustness_{b}.png"
         lines += budget_md(t, b, os.path.relpath(png, root) if png.is_file() else None)
+        timing = root / b / "timings.json"
+        last = json.loads(timing.read_text()).get("last_run") if timing.is_file() else None
+        if last:
+            lines += [f"Last `python -m vqe.multiverse run` at this budget: {last['sweeps']} "
+                      f"sweeps, {last['wall_s']:g} s wall, {last['cpu_s']:g} s CPU of that "
+                      f"process and its finished children, launcher.n_jobs={last['jobs']} "
+                      f"{' '.join(last['extra'])}, load average (1, 5, 15 min) "
+                      f"{last['load_average'][:3]} at the start and "
+                      f"{last['load_average'][3:]} at the end (`{b}/timings.json`).", ""]
     md.write_text("\n".join(lines))
     return {"csv": csv, "md": md, "png": folder / f"robustness_{budget}.png"}
 
