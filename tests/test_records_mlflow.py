@@ -23,8 +23,33 @@ from vqe.sweep import run_sweep
 os.environ.setdefault("MLFLOW_DISABLE_TELEMETRY", "true")
 
 
-def check_round_trip(uri: str, results_dir: Path, points) -> None:
+def run_artifacts(client, run, results_dir: Path, local: bool) -> dict[str, bytes]:
+    """A run's artifacts by name: from ``mlartifacts/`` for the local store (its
+    ``mlflow-artifacts:/`` URIs are served by `mlflow ui`, vqe.records.ui), else through the
+    tracking server."""
+    if local:
+        exp = client.get_experiment(run.info.experiment_id)
+        assert exp.artifact_location == f"mlflow-artifacts:/{exp.name}"
+        rel = f"{exp.name}/{run.info.run_id}/artifacts"
+        assert run.info.artifact_uri == f"mlflow-artifacts:/{rel}"
+        folder = results_dir / "mlartifacts" / rel
+        return {f.name: f.read_bytes() for f in folder.iterdir()}
+    names = [a.path for a in client.list_artifacts(run.info.run_id)]
+    folder = Path(client.download_artifacts(run.info.run_id, "", str(results_dir / "dl")))
+    return {n: (folder / n).read_bytes() for n in names}
+
+
+def expected_times(table) -> tuple[int, int]:
+    """(start, end) ms of a point's run, computed from its records with pandas."""
+    df = table.to_pandas()
+    end = df.groupby("trial")["finished_at"].max().astype("int64") // 1000  # us -> ms
+    length = (df.groupby("trial")["seconds"].sum() * 1000).round().astype("int64")
+    return int((end - length).min()), int(end.max())
+
+
+def check_round_trip(uri: str, results_dir: Path, points, local: bool = True) -> None:
     import numpy
+    import yaml
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(uri)
@@ -35,13 +60,19 @@ def check_round_trip(uri: str, results_dir: Path, points) -> None:
     assert len(parents) == 1 and len(children) == len(points)
     parent = parents[0]
     assert parent.info.status == "FINISHED"
+    assert parent.info.run_name == f"tiny sweep: thesis, {len(points)} points"
+    assert parent.info.start_time <= min(r.info.start_time for r in children)
+    assert parent.info.end_time >= max(r.info.end_time for r in children)
     assert parent.data.tags["version.numpy"] == numpy.__version__
     assert parent.data.params["sweep.points"] == str(len(points))
     assert parent.data.params["sweep.swept"] == "store.n"
     by_key = {r.data.tags["vqe.run_key"]: r for r in children}
     for p in points:
         run = by_key[p.run_key]
-        assert run.info.run_name == p.run_key and run.info.status == "FINISHED"
+        assert run.info.run_name == f"tiny n={p.cfg.store.n}" and run.info.status == "FINISHED"
+        records = pq.read_table(RecordPaths.of(results_dir).point("tiny", p.run_key))
+        start, end = expected_times(records)
+        assert (run.info.start_time, run.info.end_time) == (start, end) and start < end
         tags, params = run.data.tags, run.data.params
         assert tags["mlflow.parentRunId"] == parent.info.run_id
         assert tags["budget"] == "thesis" and tags["vqe.trials_ok"] == str(p.cfg.trials)
@@ -49,7 +80,7 @@ def check_round_trip(uri: str, results_dir: Path, points) -> None:
         assert f"numpy={numpy.__version__}" in tags["versions"].split()
         assert params["store.n"] == str(p.cfg.store.n) and params["trials"] == str(p.cfg.trials)
         assert params["learner.epsilon"] == "0.3" and params["env.name"] == "model2"
-        table = pq.read_table(RecordPaths.of(results_dir).point("tiny", p.run_key)).to_pandas()
+        table = records.to_pandas()
         rewards = table.pivot(index="trial", columns="episode", values="rewards").to_numpy(float)
         states = table.pivot(index="trial", columns="episode", values="n_states").to_numpy(float)
         for name, want in (("reward_mean", rewards.mean(0)), ("reward_sd", rewards.std(0, ddof=1)),
@@ -59,11 +90,14 @@ def check_round_trip(uri: str, results_dir: Path, points) -> None:
             assert [s for s, _ in hist] == list(range(p.cfg.budget.episodes))
             np.testing.assert_allclose([v for _, v in hist], want, rtol=1e-12)
             assert run.data.metrics[name] == pytest.approx(want[-1], rel=1e-12)  # latest
-        names = sorted(a.path for a in client.list_artifacts(run.info.run_id))
-        assert names == sorted([f"{p.run_key}.parquet", "learning_curve.png"])
-        png = Path(client.download_artifacts(run.info.run_id, "learning_curve.png",
-                                             str(results_dir / "dl")))
-        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        files = run_artifacts(client, run, results_dir, local)
+        assert sorted(files) == sorted(["config.yaml", f"{p.run_key}.parquet",
+                                        "learning_curve.png"])
+        assert files["learning_curve.png"][:8] == b"\x89PNG\r\n\x1a\n"
+        config = yaml.safe_load(files["config.yaml"])
+        assert (config["store"]["n"], config["env"]["name"], config["trials"]) == (
+            p.cfg.store.n, "model2", p.cfg.trials)
+        assert config["learner"]["epsilon"] == p.cfg.learner.epsilon == 0.3
 
 
 def test_sqlite_round_trip_and_resume_adds_nothing(tmp_path, monkeypatch):
@@ -124,5 +158,5 @@ def test_http_server_round_trip(tmp_path, mlflow_server):
     summary = run_sweep(points, tracking=True)
     assert summary.success, summary.tracking_errors
     assert summary.tracking_uri == mlflow_server
-    check_round_trip(mlflow_server, results, points)
+    check_round_trip(mlflow_server, results, points, local=False)
     assert not (results / "mlflow.db").exists()

@@ -49,6 +49,7 @@ class RecordedPoint:
     swept: tuple[str, ...]
     cfg: RunConfig
     failed: list[int] = field(default_factory=list)  # trials recorded as failed
+    config_json: str = "{}"  # the file's ``vqe.config`` (the run's config.yaml artifact)
 
 
 @dataclass
@@ -80,7 +81,8 @@ def recorded_points(paths: RecordPaths) -> tuple[list[RecordedPoint], list[str]]
         cfg.budget.name = str(params.get("budget.name", cfg.budget.name))
         points.append(RecordedPoint(
             experiment, file.stem, params, tuple(json.loads(meta.get(META_SWEPT, b"[]"))), cfg,
-            [t for t, s in statuses.items() if s == STATUS_FAILED]))
+            [t for t, s in statuses.items() if s == STATUS_FAILED],
+            meta.get(META_CONFIG, b"{}").decode()))
     return points, skipped
 
 

@@ -3,11 +3,16 @@
 - one MLflow experiment per thesis experiment (``cfg.experiment``);
 - one parent run per sweep, found again by its ``vqe.sweep_key`` (a hash of the sweep's run_keys
   and trial count), so a resumed sweep continues its parent instead of starting another;
-- one child run per sweep point (name and tag ``vqe.run_key``) with its parameters
+- one child run per sweep point, named for what it is (:func:`run_name`: the experiment and
+  its swept values, ``ch5_m2_rotation n=10 angle=45 act=0 actions=3``; tag ``vqe.run_key``),
+  running from its first trial's start to its last trial's end (from the records'
+  ``finished_at`` and ``seconds``, so a rebuilt run has the same times), with its parameters
   (:data:`CHILD_PARAMS` and its swept keys), the per-episode metrics ``reward_mean``,
   ``reward_sd`` (sample SD over ok trials, when >= 2), ``n_states`` and ``wall_hits_mean`` at
   ``step = episode``, provenance tags (``git.commit``, ``git.dirty``, ``versions``, ``budget``)
-  and two artifacts: the point's Parquet file and ``learning_curve.png``.
+  and three artifacts: ``config.yaml`` (the resolved configuration), the point's Parquet file
+  and ``learning_curve.png``. The chapter figures and the report are attached to the parent
+  runs by the pipelines (:func:`attach_to_parents`).
 
 A child is kept only when FINISHED or FAILED with every requested trial attempted; leftovers of
 a killed driver (still RUNNING, tag ``vqe.driver`` = host:pid of a dead process) are deleted and
@@ -21,10 +26,13 @@ A local SQLite store is created, migrated or found broken by :mod:`vqe.records.m
 before MLflow opens it; a store that cannot be used is one error line (with the command that
 rebuilds it from the records), and the sweep's records are written as ever. Writes to
 a local SQLite store hold a file lock, so that two drivers on one store never race (nor run its
-schema migration twice). With such a store a batch of children is inserted in one
-transaction (:mod:`vqe.records.mlflow_sql`): they appear finished and complete, or not at all;
-a tracking server gets the client calls, run by run. The default store is
-``sqlite:///<abs results_dir>/mlflow.db`` with artifacts under ``<results_dir>/mlartifacts``.
+schema migration twice). Runs go through MLflow's public client, except that with a local
+SQLite store of a tested mlflow version a batch of children is inserted in one transaction
+(:mod:`vqe.records.mlflow_sql`): they appear finished and complete, or not at all. The default
+store is ``sqlite:///<abs results_dir>/mlflow.db``; its experiments keep their artifacts at
+``mlflow-artifacts:/<experiment>``, which ``mlflow ui`` serves from ``<results_dir>/mlartifacts``
+(:mod:`vqe.records.ui`): the store holds no absolute path, so a copied results dir opens as it
+is (``cd results && mlflow ui`` too, MLflow's defaults being that layout).
 """
 
 from __future__ import annotations
@@ -49,13 +57,16 @@ from vqe.records.atomic import pid_alive
 from vqe.records.curves import learning_curve_png
 from vqe.records.locks import locked
 from vqe.records.mlflow_sql import (
+    PROXY,
     ChildRun,
     artifact_uri,
+    fast_path_ok,
     insert_runs,
-    is_sql_store,
+    log_run,
+    use_wal,
     write_artifacts,
 )
-from vqe.records.mlflow_store import StoreUnusable, ensure_store, rebuild_hint
+from vqe.records.mlflow_store import StoreUnusable, check_store, ensure_store, rebuild_hint
 from vqe.records.parquet import CorruptRecord, read_point
 from vqe.records.paths import RecordPaths
 from vqe.records.schema import STATUS_FAILED, STATUS_OK, STATUS_REFUSED
@@ -153,34 +164,89 @@ def child_params(point) -> list[str]:
     return list(dict.fromkeys([*CHILD_PARAMS, *point.swept]))
 
 
-def sqlite_fast_commits(db: Path) -> None:
-    """WAL journal with synchronous=NORMAL for MLflow's connections to ``db``: one write per
-    commit instead of several fsyncs (about half the wall time per logged point). A process
-    kill loses nothing; a power cut may lose the last commits, never consistency, and resume
-    logs whatever MLflow lacks. Readers (``make ui``) no longer block the writer."""
-    import sqlite3
-
-    from sqlalchemy import event
-    from sqlalchemy.engine import Engine
-
-    target = str(db.resolve())
-    if target in _FAST_DBS:
-        return
-    _FAST_DBS.add(target)
-    if len(_FAST_DBS) > 1:
-        return  # the listener is registered once and serves every registered db
-
-    @event.listens_for(Engine, "connect")
-    def _on_connect(dbapi_conn, _record) -> None:
-        if not isinstance(dbapi_conn, sqlite3.Connection):
-            return
-        files = {row[2] for row in dbapi_conn.execute("PRAGMA database_list")}
-        if files & _FAST_DBS:
-            dbapi_conn.execute("PRAGMA journal_mode=WAL")
-            dbapi_conn.execute("PRAGMA synchronous=NORMAL")
+# Short names of swept keys in run names, in the order they are shown; other keys by their
+# last dotted part (the whole key where two would read alike), after these, sorted.
+SHORT_NAMES = {"store.name": "store", "store.n": "n", "store.angle": "angle",
+               "store.noise": "noise", "store.radius": "radius", "env.name": "env",
+               "env.action_angle": "act", "env.n_actions": "actions", "env.n_baits": "baits",
+               "learner.alpha": "alpha", "learner.gamma": "gamma", "learner.epsilon": "epsilon",
+               "learner.policy": "policy", "budget.episodes": "episodes",
+               "budget.turns": "turns", "seed": "seed"}
 
 
-_FAST_DBS: set[str] = set()
+def _value_text(value) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return format(value, ".6g")
+    return str(value)
+
+
+def run_name(experiment: str, swept: Sequence[str], params: dict) -> str:
+    """A child run's name: the experiment and the point's swept values, e.g.
+    ``ch5_m2_rotation n=10 angle=45 act=0 actions=3`` (:data:`SHORT_NAMES`); the experiment
+    alone for a point that sets no key (within an MLflow parent run the run key tells
+    points apart, as tag ``vqe.run_key``)."""
+    keys = [k for k in swept if k in params]
+    known = [k for k in SHORT_NAMES if k in keys]
+    keys = known + sorted(k for k in keys if k not in SHORT_NAMES)
+    short = {k: SHORT_NAMES.get(k, k.rsplit(".", 1)[-1]) for k in keys}
+    taken = list(short.values())
+    parts = [f"{short[k] if taken.count(short[k]) == 1 else k}={_value_text(params[k])}"
+             for k in keys]
+    return " ".join([experiment, *parts])
+
+
+def run_times(table: pa.Table, trials: int, fallback_ms: int) -> tuple[int, int]:
+    """``(start, end)`` of a point's run in ms since the epoch: from the earliest start of its
+    first ``trials`` trials (``finished_at``, floored to the ms, less the trial's summed episode
+    ``seconds``, rounded to the ms) to the latest ``finished_at``. Records without
+    ``finished_at`` (before schema 3): a run of the longest trial's length ending at
+    ``fallback_ms``."""
+    trial = table["trial"].to_numpy()
+    keep = trial < trials
+    seconds = np.nan_to_num(table["seconds"].to_numpy(zero_copy_only=False).astype(float)[keep])
+    trial = trial[keep]
+    length = np.rint(np.bincount(trial, weights=seconds, minlength=trials) * 1000).astype(
+        np.int64)
+    ended = {}
+    if "finished_at" in table.column_names:
+        done = table["finished_at"].cast(pa.int64()).to_pylist()  # us, None where unknown
+        for t, us in zip(table["trial"].to_pylist(), done, strict=True):
+            if us is not None and t < trials:
+                ended[t] = max(ended.get(t, us // 1000), us // 1000)
+    if not ended:
+        return int(fallback_ms - length.max(initial=0)), int(fallback_ms)
+    return min(e - int(length[t]) for t, e in ended.items()), max(ended.values())
+
+
+def config_yaml(config_json: str, trials: int) -> bytes:
+    """The resolved configuration of a point (its records' ``vqe.config``: every leaf but the
+    execution keys) as nested YAML, with ``trials``."""
+    import json
+
+    import yaml
+
+    tree: dict = {}
+    for key, value in json.loads(config_json).items():
+        node = tree
+        *groups, leaf = key.split(".")
+        for g in groups:
+            node = node.setdefault(g, {})
+        node[leaf] = value
+    tree["trials"] = trials
+    return yaml.safe_dump(tree, sort_keys=True, default_flow_style=False).encode()
+
+
+def parent_name(experiment: str, points: Sequence) -> str:
+    """A sweep's parent run name: ``ch5_m2_rotation sweep: quick, 42 points``."""
+    budgets = sorted({p.cfg.budget.name for p in points})
+    return f"{experiment} sweep: {'/'.join(budgets)}, {len(points)} points"
+
+
+# Tags of the experiments the tracker creates: MLflow's kind for classic model training
+# (runs, metrics and artifacts rather than GenAI traces)
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development"}
 
 
 class Logged(NamedTuple):
@@ -213,6 +279,8 @@ class Tracker:
         self.uri = uri or paths.default_tracking_uri()
         self.errors: list[str] = []
         self.logged = 0  # child runs logged (or logged again) by this tracker
+        self.started_ms = int(time.time() * 1000)  # a new parent run starts here, not when
+        # the MLflow thread is connected (building a new store takes seconds)
         self._lock = None
         self._db: Path | None = None
         if self.uri.startswith("sqlite:///"):
@@ -293,10 +361,10 @@ class Tracker:
                 if repaired:
                     log.warning("%s", repaired)
                 self._artifacts.mkdir(parents=True, exist_ok=True)
-                sqlite_fast_commits(self._db)
+                use_wal(self._db)
             self.client = MlflowClient(tracking_uri=self.uri)
-            # children in one transaction per batch: local SQL stores, under our lock
-            self._bulk = self._lock is not None and is_sql_store(self.client)
+            # children in one transaction per batch: a local SQLite store of a tested mlflow
+            self._bulk = self._db is not None and fast_path_ok(self._db)
             self._exp_ids, self._parents, self._known, self._since = {}, {}, {}, {}
             self._locations = {}
             for exp in self._by_exp:
@@ -325,9 +393,12 @@ class Tracker:
         found = self.client.get_experiment_by_name(name)
         if found is not None:
             return found.experiment_id
-        location = (self._artifacts / name).as_uri() if self._lock is not None else None
+        # a local store: artifacts at mlflow-artifacts:/<name>, which `mlflow ui` serves from
+        # <store folder>/mlartifacts (no absolute path kept: a copied results dir opens)
+        location = f"{PROXY}{name}" if self._db is not None else None
         try:
-            return self.client.create_experiment(name, artifact_location=location)
+            return self.client.create_experiment(name, artifact_location=location,
+                                                 tags=EXPERIMENT_TAGS)
         except MlflowException:  # created meanwhile by another driver (server stores)
             return self.client.get_experiment_by_name(name).experiment_id
 
@@ -345,8 +416,8 @@ class Tracker:
         swept = sorted({k for p in points for k in p.swept})
         tags = {"vqe.role": "sweep", "vqe.sweep_key": key, "vqe.experiment": exp,
                 "budget": points[0].cfg.budget.name, **provenance.tags()}
-        run = self.client.create_run(self._exp_ids[exp], run_name=f"{exp}-sweep-{key[:8]}",
-                                     tags=tags)
+        run = self.client.create_run(self._exp_ids[exp], run_name=parent_name(exp, points),
+                                     start_time=self.started_ms, tags=tags)
         from mlflow.entities import Param
 
         params = [Param("sweep.points", str(len(points))),
@@ -411,22 +482,28 @@ class Tracker:
                     if logged.counts == trial_counts(table, point.cfg.trials):
                         continue
                     self.client.delete_run(logged.run_id)  # out of date: log it again
-                child, files = self._child(point, table)
+                child = self._child(point, table)
                 if self._bulk:  # artifacts first: a run is never visible without them
                     child.artifact_uri = artifact_uri(self._locations[point.experiment],
                                                       child.run_id)
-                    write_artifacts(child.artifact_uri, files, self.uri)
+                    write_artifacts(self.client, child.run_id, child.artifact_uri, child.files,
+                                    self._proxy_root)
                     children.append(child)
                 else:
-                    self._log_child(child, files)
+                    log_run(self.client, child, self._proxy_root)
                 known[point.experiment][point.run_key] = Logged(child.run_id, child.status,
                                                                 _counts_of(child.tags))
                 self.logged += 1
             if children:
-                insert_runs(self.client, children)  # one transaction for the whole batch
+                insert_runs(self._db, children)  # one transaction for the whole batch
 
-    def _child(self, point, table: pa.Table) -> tuple[ChildRun, dict]:
-        """The child run of a complete point, and its artifacts (name -> bytes or file)."""
+    @property
+    def _proxy_root(self) -> Path | None:
+        """Where a local store's ``mlflow-artifacts:/`` URIs point (None: a server's)."""
+        return self._artifacts if self._db is not None else None
+
+    def _child(self, point, table: pa.Table) -> ChildRun:
+        """The child run of a complete point, with its artifacts."""
         exp, cfg = point.experiment, point.cfg
         m = point_metrics(table, cfg.trials)
         status = "ok" if m["failed"] == 0 and m["refused"] == 0 else (
@@ -447,29 +524,16 @@ class Tracker:
             if name in m:
                 metrics += [(name, float(v), int(e))
                             for e, v in zip(m["episode"], m[name], strict=True)]
-        now = int(time.time() * 1000)
-        child = ChildRun(self._exp_ids[exp], point.run_key,
-                         "FAILED" if m["failed"] else "FINISHED", now, now, tags, params,
-                         metrics)
-        files: dict = {f"{point.run_key}.parquet": self.paths.point(exp, point.run_key)}
+        start, end = run_times(table, cfg.trials, int(time.time() * 1000))
+        name = run_name(exp, point.swept, point.params)
+        files: dict = {"config.yaml": config_yaml(point.config_json, cfg.trials),
+                       f"{point.run_key}.parquet": self.paths.point(exp, point.run_key)}
         if "reward_mean" in m:
             files["learning_curve.png"] = learning_curve_png(
                 m["episode"], m["reward_mean"], m.get("reward_sd"),
-                f"{exp} {point.run_key} ({m['ok']} trials)")
-        return child, files
-
-    def _log_child(self, child: ChildRun, files: dict) -> None:
-        """Log ``child`` through the client, call by call (tracking servers)."""
-        from mlflow.entities import Metric, Param
-
-        run = self.client.create_run(child.experiment_id, run_name=child.name,
-                                     start_time=child.start_ms, tags=child.tags)
-        child.run_id = run.info.run_id
-        self.client.log_batch(
-            child.run_id, params=[Param(k, v) for k, v in child.params.items()],
-            metrics=[Metric(k, v, child.end_ms, step) for k, v, step in child.metrics])
-        write_artifacts(run.info.artifact_uri, files, self.uri)
-        self.client.set_terminated(child.run_id, child.status)
+                f"{name} ({m['ok']} trials)")
+        return ChildRun(self._exp_ids[exp], name, "FAILED" if m["failed"] else "FINISHED",
+                        start, end, tags, params, metrics, files)
 
     def _finish(self) -> None:
         s = self._summary
@@ -485,3 +549,46 @@ class Tracker:
                     tags.append(RunTag("vqe.stopped", s.stopped[:500]))
                 self.client.log_batch(parent, tags=tags)
                 self.client.set_terminated(parent, parent_status(s))
+
+
+def attach_to_parents(results_dir: str | os.PathLike, files: dict[str, dict[str, Path]],
+                      budget: str | None = None, uri: str = "") -> list[str]:
+    """Attach ``files`` (``{experiment: {artifact name: local file}}``; names may hold ``/``)
+    to the latest parent (sweep) run of each experiment in the store of ``results_dir`` (of
+    ``budget`` if given). Returns a line per experiment attached or skipped; never raises for
+    MLflow's sake (the figures and the report are on disk either way) and never creates a
+    store: no store, nothing attached."""
+    paths = RecordPaths.of(results_dir)
+    uri = uri or paths.default_tracking_uri()
+    local = uri.startswith("sqlite:///")
+    db = Path(uri[len("sqlite:///"):]) if local else None
+    if db is not None and not db.exists():
+        return []
+    out = []
+    try:
+        from mlflow.tracking import MlflowClient
+
+        lock = paths.mlflow_lock if db == paths.mlflow_db else (
+            db.with_name(f".{db.name}.lock") if db is not None else None)
+        with locked(lock) if lock is not None else contextlib.nullcontext():
+            if db is not None and (problem := check_store(db).problem):
+                return [f"mlflow: not attached: {db} {problem}"]
+            client = MlflowClient(tracking_uri=uri)
+            root = db.parent / "mlartifacts" if db is not None else None
+            for exp, named in sorted(files.items()):
+                found = client.get_experiment_by_name(exp)
+                query = "tags.`vqe.role` = 'sweep'" + (
+                    f" and tags.budget = '{budget}'" if budget else "")
+                runs = [] if found is None else client.search_runs(
+                    [found.experiment_id], filter_string=query,
+                    order_by=["attributes.start_time DESC"], max_results=1)
+                if not runs:
+                    out.append(f"mlflow: {exp}: no sweep run to attach {len(named)} files to")
+                    continue
+                run = runs[0]
+                write_artifacts(client, run.info.run_id, run.info.artifact_uri, named, root)
+                out.append(f"mlflow: {len(named)} files attached to {exp} run "
+                           f"'{run.info.run_name}'")
+    except Exception as err:  # noqa: BLE001 - reported; figures and report are on disk
+        out.append(f"mlflow: not attached ({type(err).__name__}: {one_line_text(err)})")
+    return out
