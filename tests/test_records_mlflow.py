@@ -160,3 +160,121 @@ def test_http_server_round_trip(tmp_path, mlflow_server):
     assert summary.tracking_uri == mlflow_server
     check_round_trip(mlflow_server, results, points, local=False)
     assert not (results / "mlflow.db").exists()
+
+
+# ---- the fast path and the public client write the same runs -------------------------------
+@pytest.fixture(scope="module")
+def template(tmp_path_factory) -> Path:
+    """One store as a sweep builds it, copied by the tests below (MLflow creating its tables
+    takes seconds)."""
+    from vqe.records.mlflow_store import ensure_store
+
+    db = tmp_path_factory.mktemp("template") / "mlflow.db"
+    ensure_store(db)
+    return db
+
+
+def store_from(template: Path, folder: Path) -> Path:
+    import shutil
+
+    folder.mkdir(parents=True, exist_ok=True)
+    return Path(shutil.copyfile(template, folder / "mlflow.db"))
+
+
+def logged_view(uri: str, exp_id: str) -> list[dict]:
+    """Everything the public client reads back of an experiment's runs (ids aside)."""
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(uri)
+    out = []
+    for run in client.search_runs([exp_id], max_results=100, order_by=["attributes.run_name"]):
+        i = run.info
+        history = {k: sorted((m.step, m.timestamp, m.value if m.value == m.value else "nan")
+                             for m in client.get_metric_history(i.run_id, k))
+                   for k in run.data.metrics}
+        out.append(dict(
+            name=i.run_name, status=i.status, start=i.start_time, end=i.end_time,
+            user=i.user_id, stage=i.lifecycle_stage,
+            artifact_uri=i.artifact_uri.replace(i.run_id, "<id>"),
+            tags=run.data.tags, params=run.data.params, history=history,
+            latest={k: v if v == v else "nan" for k, v in run.data.metrics.items()}))
+    return out
+
+
+def sample_runs(exp_id: str):
+    from vqe.records.mlflow_sql import ChildRun
+
+    inf = float("inf")
+    metrics = [("reward_mean", 1.5, 0), ("reward_mean", 2.5, 1), ("reward_mean", 0.5, 2),
+               ("reward_sd", float("nan"), 0), ("reward_sd", 0.25, 1), ("edge", inf, 0),
+               ("edge", -inf, 1), ("edge", 7.0, 1), ("dup", 3.0, 4), ("dup", 3.0, 4)]
+    return [ChildRun(exp_id, f"tiny n={n}", status, 1_700_000_000_000 + n,
+                     1_700_000_123_456 + n, {"vqe.role": "point", "mlflow.user": "someone"},
+                     {"store.n": str(n), "trials": "3"}, metrics,
+                     {"config.yaml": b"store:\n  n: 4\n", "sub/x.txt": b"x"})
+            for n, status in ((4, "FINISHED"), (6, "FAILED"))]
+
+
+def test_the_fast_path_writes_what_the_public_client_writes(tmp_path, template):
+    from mlflow.tracking import MlflowClient
+
+    from vqe.records.mlflow_sql import (
+        artifact_uri,
+        fast_path_ok,
+        insert_runs,
+        log_run,
+        use_wal,
+        write_artifacts,
+    )
+    views, folders = [], []
+    for how in ("public", "fast"):
+        db = store_from(template, tmp_path / how)
+        use_wal(db)
+        uri = f"sqlite:///{db}"
+        client = MlflowClient(uri)
+        exp = client.create_experiment("tiny", artifact_location="mlflow-artifacts:/tiny")
+        runs = sample_runs(exp)
+        root = db.parent / "mlartifacts"
+        if how == "public":
+            for r in runs:
+                log_run(client, r, root)
+        else:
+            assert fast_path_ok(db)
+            for r in runs:
+                r.artifact_uri = artifact_uri("mlflow-artifacts:/tiny", r.run_id)
+                write_artifacts(client, r.run_id, r.artifact_uri, r.files, root)
+            insert_runs(db, runs)
+        views.append(logged_view(uri, exp))
+        folders.append(sorted(str(f.relative_to(root / "tiny" / r.run_id)) for r in runs
+                              for f in (root / "tiny" / r.run_id).rglob("*") if f.is_file()))
+    public, fast = views
+    assert [v["name"] for v in public] == ["tiny n=4", "tiny n=6"]
+    assert public[0]["latest"]["edge"] == pytest.approx(7.0)  # inf stored as the largest double
+    assert public[0]["history"]["reward_sd"][0][2] == "nan"
+    assert fast == public
+    assert folders[0] == folders[1] == sorted(["artifacts/config.yaml", "artifacts/sub/x.txt"] * 2)
+
+
+def test_the_fast_path_is_gated_by_mlflow_version_and_store_schema(tmp_path, monkeypatch,
+                                                                   template):
+    import sqlite3
+
+    import vqe.records.mlflow_sql as sql
+
+    db = store_from(template, tmp_path)
+    tested = sql.FAST_PATH[sql.mlflow_minor()]  # the installed mlflow is a tested one
+    assert sql.store_revision(db) == tested and sql.fast_path_ok(db)
+    assert not sql.fast_path_ok(db, minor="3.0") and not sql.fast_path_ok(db, minor="4.0")
+    with sqlite3.connect(db) as conn:  # a store another MLflow migrated
+        conn.execute("UPDATE alembic_version SET version_num = 'abcdef012345'")
+    assert not sql.fast_path_ok(db)
+    assert not sql.fast_path_ok(tmp_path / "absent.db")
+    # an untested mlflow: the sweep logs through the public client, with the same result
+    monkeypatch.setattr(sql, "FAST_PATH", {})
+    monkeypatch.setattr("vqe.records.tracking.insert_runs", None)  # never called
+    results = tmp_path / "results"
+    store_from(template, results)
+    points = grid(results, ns=(4, 6), trials=3)
+    summary = run_sweep(points, tracking=True)
+    assert summary.success, summary.tracking_errors
+    check_round_trip(f"sqlite:///{results}/mlflow.db", results, points)
