@@ -86,10 +86,8 @@ demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, 
 figures: $(STAMP) ## every figure and the claims report from the records already in RESULTS
 	$(BIN)/python -m pipelines all --results $(RESULTS)
 
-ui: $(STAMP) ## MLflow UI over results/mlflow.db (RESULTS=, UI_PORT=5000) on 127.0.0.1 only
-	MLFLOW_DISABLE_TELEMETRY=true MLFLOW_SERVER_ENABLE_JOB_EXECUTION=false \
-	  $(BIN)/mlflow ui --host 127.0.0.1 --port $(UI_PORT) \
-	  --backend-store-uri sqlite:///$(abspath $(RESULTS))/mlflow.db
+ui: $(STAMP) ## MLflow UI over RESULTS (results) on 127.0.0.1:UI_PORT (5000); prints each runs table's link
+	$(BIN)/python -m vqe.records.ui $(RESULTS) --port $(UI_PORT)
 
 .PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui
 

@@ -113,6 +113,47 @@ def test_sqlite_round_trip_and_resume_adds_nothing(tmp_path, monkeypatch):
     assert again.trials_run == 0 and again.success
     check_round_trip(uri, results, points)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+    # the pipelines attach figures and the report to the latest sweep run of an experiment
+    from mlflow.tracking import MlflowClient
+
+    from vqe.records.tracking import attach_to_parents
+
+    (tmp_path / "fig.png").write_bytes(b"png")
+    (tmp_path / "report.md").write_text("# report")
+    lines = attach_to_parents(results, {"tiny": {"figures/fig.png": tmp_path / "fig.png",
+                                                 "report.md": tmp_path / "report.md"},
+                                        "other": {"figures/fig.png": tmp_path / "fig.png"}})
+    assert lines == ["mlflow: other: no sweep run to attach 1 files to",
+                     "mlflow: 2 files attached to tiny run 'tiny sweep: thesis, 2 points'"]
+    client = MlflowClient(uri)
+    exp = client.get_experiment_by_name("tiny")
+    (parent,) = client.search_runs([exp.experiment_id], "tags.`vqe.role` = 'sweep'")
+    folder = results / "mlartifacts" / "tiny" / parent.info.run_id / "artifacts"
+    assert (folder / "figures" / "fig.png").read_bytes() == b"png"
+    assert (folder / "report.md").read_text() == "# report"
+    assert attach_to_parents(tmp_path / "nothing", {"tiny": {}}) == []  # no store: none made
+    assert not (tmp_path / "nothing").exists()
+
+
+def test_the_pipelines_attach_each_chapters_figures_and_the_report(tmp_path, monkeypatch):
+    from vqe.pipelines import __main__ as cli
+    from vqe.pipelines.figures import Figure
+
+    seen = {}
+    monkeypatch.setattr("vqe.records.tracking.attach_to_parents",
+                        lambda results, files, budget: seen.update(files) or ["done"])
+    figs = [Figure("ch4", "lattice", Path("f/ch4/lattice.png"), Path("f/ch4/lattice.svg"), ""),
+            Figure("ch5", "noise", Path("f/ch5/noise.png"), Path("f/ch5/noise.svg"), "")]
+    report = (Path("r", "report.md"), Path("r", "report.html"))
+    assert cli.attach(tmp_path, ("ch4",), figs, report, "quick") == ["done"]
+    assert sorted(seen) == ["ch4_lattice", "ch4_radius"]
+    assert seen["ch4_radius"] == {"figures/lattice.png": figs[0].png,
+                                  "figures/lattice.svg": figs[0].svg,
+                                  "report.md": report[0], "report.html": report[1]}
+    seen.clear()
+    cli.attach(tmp_path, (), figs, report, None)  # `report`: every chapter's experiments
+    assert "ch7_integration" in seen and "figures/noise.png" in seen["ch5_m2_rotation"]
+    assert set(seen["ch2_qblock"]) == {"report.md", "report.html"}
 
 
 def free_port() -> int:
@@ -245,14 +286,15 @@ def test_the_fast_path_writes_what_the_public_client_writes(tmp_path, template):
                 write_artifacts(client, r.run_id, r.artifact_uri, r.files, root)
             insert_runs(db, runs)
         views.append(logged_view(uri, exp))
-        folders.append(sorted(str(f.relative_to(root / "tiny" / r.run_id)) for r in runs
+        folders.append(sorted(f.relative_to(root / "tiny" / r.run_id).parts for r in runs
                               for f in (root / "tiny" / r.run_id).rglob("*") if f.is_file()))
     public, fast = views
     assert [v["name"] for v in public] == ["tiny n=4", "tiny n=6"]
     assert public[0]["latest"]["edge"] == pytest.approx(7.0)  # inf stored as the largest double
     assert public[0]["history"]["reward_sd"][0][2] == "nan"
     assert fast == public
-    assert folders[0] == folders[1] == sorted(["artifacts/config.yaml", "artifacts/sub/x.txt"] * 2)
+    assert folders[0] == folders[1] == sorted([("artifacts", "config.yaml"),
+                                                ("artifacts", "sub", "x.txt")] * 2)
 
 
 def test_the_fast_path_is_gated_by_mlflow_version_and_store_schema(tmp_path, monkeypatch,

@@ -42,7 +42,30 @@ def run(target: str, results: str | Path = "results", budget: str | None = None,
         for c in claim_list:
             print(f"  {c.cid:>3}  {c.verdict:<15} ({c.budget or '-'})")
         print(f"report: {md}  {page}")
-    return {"figures": figs, "report": (md, page), "claims": claim_list}
+    attached = attach(results, names, figs, (md, page), budget)
+    if not quiet:
+        for line in attached:
+            print(line)
+    return {"figures": figs, "report": (md, page), "claims": claim_list, "mlflow": attached}
+
+
+def attach(results: Path, names, figs, report_files, budget: str | None) -> list[str]:
+    """Attach each chapter's figures (``figures/<name>.png``, ``.svg``) and the report
+    (``report.md``, ``.html``) to the latest sweep run of each of the chapter's
+    experiments in the MLflow store of ``results``, if it has one (vqe.records.tracking
+    .attach_to_parents); one line per experiment."""
+    from vqe.records.tracking import attach_to_parents
+
+    files: dict[str, dict[str, Path]] = {}
+    chosen = names or chapters.NAMES  # "report": the report goes to every chapter's runs
+    for name in chosen:
+        mod = chapters.module(name)
+        mine = {f"figures/{f.png.name}": f.png for f in figs if f.chapter == name}
+        mine.update({f"figures/{f.svg.name}": f.svg for f in figs if f.chapter == name})
+        mine.update({Path(r).name: Path(r) for r in report_files})
+        for exp in mod.EXPERIMENTS:
+            files.setdefault(exp, {}).update(mine)
+    return attach_to_parents(results, files, budget)
 
 
 def main(argv=None) -> int:
