@@ -14,13 +14,17 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 import urllib.request
 
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
-from test_records_mlflow import free_port, store_from, template  # noqa: F401 - a fixture
+from test_records_mlflow import (  # noqa: F401 - template: a fixture
+    free_port,
+    store_from,
+    template,
+    wait_until_up,
+)
 from test_sweep_faults import grid
 
 from vqe.records.paths import RecordPaths
@@ -82,6 +86,8 @@ def ui(tmp_path, template):  # noqa: F811
     assert summary.success, summary.tracking_errors
     copy = tmp_path / "elsewhere" / "results"
     shutil.copytree(made, copy)
+    for store in copy.glob("mlflow.db*"):  # the store (and its WAL) names no path of the original
+        assert str(made).encode() not in store.read_bytes(), store
     shutil.rmtree(tmp_path / "made")
     port = free_port()
     log = open(tmp_path / "ui.log", "w+")
@@ -89,18 +95,8 @@ def ui(tmp_path, template):  # noqa: F811
                              str(port), "--workers", "1"], cwd=tmp_path, stdout=log,
                             stderr=subprocess.STDOUT, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + WAIT
-    while True:
-        try:
-            with urllib.request.urlopen(f"{base}/health", timeout=2) as r:
-                if r.status == 200:
-                    break
-        except OSError:
-            pass
-        assert proc.poll() is None, (tmp_path / "ui.log").read_text()
-        assert time.monotonic() < deadline, "the UI did not come up"
-        time.sleep(0.5)
     try:
+        wait_until_up(base, proc, tmp_path / "ui.log", WAIT)
         yield base, copy, points, (tmp_path / "ui.log").read_text().splitlines()
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
