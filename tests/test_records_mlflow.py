@@ -123,8 +123,9 @@ def test_sqlite_round_trip_and_resume_adds_nothing(tmp_path, monkeypatch):
     lines = attach_to_parents(results, {"tiny": {"figures/fig.png": tmp_path / "fig.png",
                                                  "report.md": tmp_path / "report.md"},
                                         "other": {"figures/fig.png": tmp_path / "fig.png"}})
-    assert lines == ["mlflow: other: no sweep run to attach 1 files to",
-                     "mlflow: 2 files attached to tiny run 'tiny sweep: thesis, 2 points'"]
+    assert lines == ["mlflow: 2 files attached to tiny run 'tiny sweep: thesis, 2 points'"]
+    assert attach_to_parents(results, {"tiny": {"a.png": tmp_path / "fig.png"}}, "quick") == [
+        "mlflow: tiny: no sweep run to attach 1 files to"]  # only a thesis-budget sweep
     client = MlflowClient(uri)
     exp = client.get_experiment_by_name("tiny")
     (parent,) = client.search_runs([exp.experiment_id], "tags.`vqe.role` = 'sweep'")

@@ -555,7 +555,8 @@ def attach_to_parents(results_dir: str | os.PathLike, files: dict[str, dict[str,
                       budget: str | None = None, uri: str = "") -> list[str]:
     """Attach ``files`` (``{experiment: {artifact name: local file}}``; names may hold ``/``)
     to the latest parent (sweep) run of each experiment in the store of ``results_dir`` (of
-    ``budget`` if given). Returns a line per experiment attached or skipped; never raises for
+    ``budget`` if given). Returns a line per experiment of the store attached or skipped (no
+    sweep run of that budget); experiments the store lacks are passed over. Never raises for
     MLflow's sake (the figures and the report are on disk either way) and never creates a
     store: no store, nothing attached."""
     paths = RecordPaths.of(results_dir)
@@ -577,11 +578,13 @@ def attach_to_parents(results_dir: str | os.PathLike, files: dict[str, dict[str,
             root = db.parent / "mlartifacts" if db is not None else None
             for exp, named in sorted(files.items()):
                 found = client.get_experiment_by_name(exp)
+                if found is None:
+                    continue  # never swept into this store: nothing to say
                 query = "tags.`vqe.role` = 'sweep'" + (
                     f" and tags.budget = '{budget}'" if budget else "")
-                runs = [] if found is None else client.search_runs(
-                    [found.experiment_id], filter_string=query,
-                    order_by=["attributes.start_time DESC"], max_results=1)
+                runs = client.search_runs([found.experiment_id], filter_string=query,
+                                          order_by=["attributes.start_time DESC"],
+                                          max_results=1)
                 if not runs:
                     out.append(f"mlflow: {exp}: no sweep run to attach {len(named)} files to")
                     continue
