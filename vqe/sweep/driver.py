@@ -415,12 +415,17 @@ def run_sweep(
         raise
     finally:
         for state in opened:  # interrupted: keep what finished, release the points
+            written = True
             if state.new:
                 try:
                     flush(state)
                 except OSError as err:  # a full disk: these trials run again next time
                     log.warning("could not write %s: %s", state.point.run_key, err)
+                    written = False
             state.claim.release()
+            if written and state.outstanding == 0 and tracker is not None:
+                tracker.point_done(state.point, state.table)  # complete on disk: the
+                # interrupt came between its last flush and finish()
         pool.close()
         bar.close()
         summary.wall_seconds = time.monotonic() - start
