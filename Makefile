@@ -39,8 +39,21 @@ test-fast: $(STAMP) ## run the tests not marked slow
 lint: $(STAMP) ## ruff lint
 	$(BIN)/ruff check vqe pipelines tests
 
-bench: $(STAMP) ## speed benchmarks -> results/bench.json
+bench: $(STAMP) ## speed benchmarks -> results/bench.json (with results/peers.json if made)
 	$(BIN)/python -m benchmarks --out $(RESULTS)/bench.json
+
+# The peers (benchmarks/peers/README.md) in their own venv: mushroom-rl 1.10.2 pins numpy 1.24
+PEERS_VENV := .venv-peers
+PEERS_STAMP := $(PEERS_VENV)/.installed
+
+$(PEERS_STAMP): benchmarks/peers/requirements.txt
+	$(PY) -m venv $(PEERS_VENV)
+	$(PEERS_VENV)/bin/pip install --quiet -r benchmarks/peers/requirements.txt
+	$(PEERS_VENV)/bin/pip install --quiet --no-deps mushroom-rl==1.10.2
+	touch $(PEERS_STAMP)
+
+peers: $(PEERS_STAMP) ## MushroomRL and plain gymnasium on MountainCar -> results/peers.json
+	$(PEERS_VENV)/bin/python benchmarks/peers/run.py --out $(RESULTS)/peers.json
 
 # ---- experiments (docs/sweeps.md): each chapter runs every conf/experiment/ch<N>_*.yaml ----
 UI_PORT ?= 5000
@@ -76,6 +89,18 @@ chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
 
 thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
 
+# Beyond the thesis (vqe.pipelines.beyond): the stores on Gymnasium's classic control, budgets
+# full (about 30 minutes on 2 cores) and quick; the beyond_* experiments have no thesis budget
+BEYOND_BUDGET ?= full
+beyond: $(STAMP) ## the stores on MountainCar, CartPole, Acrobot, Pendulum (BEYOND_BUDGET=full|quick)
+	@for id in $(sort $(basename $(notdir $(wildcard conf/experiment/beyond_*.yaml)))); do \
+	  echo "== $$id (budget=$(BEYOND_BUDGET), results in $(RESULTS))"; \
+	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BEYOND_BUDGET) results_dir=$(RESULTS) \
+	    || exit $$?; \
+	done
+	@if [ "$(FIGURES)" = 1 ]; then \
+	  $(BIN)/python -m pipelines beyond --results $(RESULTS) --budget $(BEYOND_BUDGET); fi
+
 demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, the report
 	@$(MAKE) --no-print-directory thesis BUDGET=quick FIGURES=0
 	$(BIN)/python -m pipelines all --results $(RESULTS) --budget quick
@@ -89,10 +114,10 @@ figures: $(STAMP) ## every figure and the claims report from the records already
 ui: $(STAMP) ## MLflow UI over RESULTS (results) on 127.0.0.1:UI_PORT (5000); prints each runs table's link
 	$(BIN)/python -m vqe.records.ui $(RESULTS) --port $(UI_PORT)
 
-.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis demo figures ui
+.PHONY: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 thesis beyond demo figures ui
 
 clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-fast lint bench clean
+.PHONY: help install test test-fast lint bench peers clean
