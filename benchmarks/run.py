@@ -2,7 +2,8 @@
 
 ``python -m benchmarks --out results/bench.json [--repeats 3] [--only NAME ...]`` runs
 
-- the turn loop's cases and its twin ratio (:mod:`benchmarks.turns`),
+- the turn loop's cases, its twin ratio and the turned lattice against the aligned one
+  (:mod:`benchmarks.turns`),
 - the adaptive stores against their fixed references, ``ADAPTIVE_REPEATS`` rounds
   (:mod:`benchmarks.adaptive`),
 - the sweep driver's overhead (:mod:`benchmarks.sweep_overhead`),
@@ -32,6 +33,7 @@ from benchmarks import adaptive, sweep_overhead, turns
 # rounds of the adaptive cases (0.1-0.4 s a trial): their ratios are the target, and a median
 # of 3 moved by +-0.05 from run to run on this machine
 ADAPTIVE_REPEATS = 7
+ROTATED_REPEATS = 5  # interleaved rounds of the turned and the aligned lattice (~2 s each)
 KEPT = ("notes", "history")  # written by people; every run keeps them
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -58,11 +60,14 @@ def commit(root: Path = ROOT) -> str | None:
 
 def summary(run: dict) -> dict:
     """A run as one ``history`` entry: its commit and date, each case's median turns per
-    second, and the ratios (twin, adaptive paired, sweep overhead with its steal share)."""
+    second, and the ratios (twin, turned lattice, adaptive paired, sweep overhead with its steal
+    share)."""
     out = {"commit": run.get("commit"), "date": run.get("date"),
            "turns_per_s": {k: v["turns_per_s"] for k, v in run.get("cases", {}).items()}}
     if "twin_ratio" in run:
         out["twin_ratio"] = run["twin_ratio"]
+    if "rotated_ratio" in run:
+        out["rotated_ratio"] = run["rotated_ratio"]["paired"]
     if "adaptive_ratio" in run:
         out["adaptive_ratio"] = run["adaptive_ratio"]["paired"]
     if "sweep" in run:
@@ -114,6 +119,9 @@ def run_all(repeats: int, only: set[str] | None) -> dict:
         return result
     result.update(turns.twin_ratio())
     print(f"twin_ratio         {result['twin_ratio']:8.1f} (target >= 30)", flush=True)
+    result["rotated_ratio"] = turns.rotated_ratio(max(repeats, ROTATED_REPEATS))
+    print(f"rotated_ratio      {result['rotated_ratio']['paired']:8.3f} of the aligned lattice "
+          f"(interleaved; target >= {turns.ROTATED_TARGET})", flush=True)
     runs = adaptive.rounds(repeats=max(repeats, ADAPTIVE_REPEATS))
     for name, values in runs.items():
         value = statistics.median(values)

@@ -4,7 +4,8 @@ and its speed against the plain-Python twin.
 Each case of :data:`CASES` runs one trial in this process (one core), after a warm-up that
 pays the compile, and reports the median of ``repeats`` timed runs (``runs`` holds them all).
 :func:`twin_ratio` times the compiled loop and ``vqe.twin`` on the same 10^5 turns (Model II,
-10 x 10 Q-Table). Run by ``python -m benchmarks`` (``make bench``).
+10 x 10 Q-Table); :func:`rotated_ratio` the turned lattice against the aligned one,
+interleaved. Run by ``python -m benchmarks`` (``make bench``).
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import time
 from vqe.config import BudgetConfig, EnvConfig, RunConfig, StoreConfig
 from vqe.trial import TrialRunner
 
-# name -> (env, store, turns timed, target turns/s from issue 2)
+# name -> (env, store, turns timed, target turns/s from issue 2; None: a reference)
 CASES = {
     "model2_lattice10": (EnvConfig(name="model2", n_actions=4),
                          StoreConfig(name="lattice", n=10), 20_000_000, 25e6),
     "model2_rot30_n20": (EnvConfig(name="model2", n_actions=4),
                          StoreConfig(name="vqe", n=20, angle=30.0), 10_000_000, 10e6),
+    "model2_vqe20": (EnvConfig(name="model2", n_actions=4),
+                     StoreConfig(name="vqe", n=20), 10_000_000, None),
     "model1_vqe20": (EnvConfig(name="model1", n_actions=3),
                      StoreConfig(name="vqe", n=20), 10_000_000, 8e6),
     "bait4_radius045": (EnvConfig(name="baitworld", n_actions=3, n_baits=2),
@@ -29,18 +32,40 @@ CASES = {
                       StoreConfig(name="qblock", n=10), 2_000_000, 0.5e6),
 }
 GROWING = {"bait4_radius045"}  # timed from an empty store: the sites grow during the run
+# issue 17: the turned lattice (vqe.kernels.rotated) at >= 0.9 x the aligned one, in one run
+ROTATED_PAIR = ("model2_rot30_n20", "model2_vqe20")
+ROTATED_TARGET = 0.9
 TWIN_TURNS = 100_000
 
 
-def time_case(env: EnvConfig, store: StoreConfig, turns: int, fresh: bool) -> float:
-    """Seconds for `turns` turns of one trial (fresh store, or after a 1e5-turn warm-up)."""
+def time_case(env: EnvConfig, store: StoreConfig, turns: int, fresh: bool,
+              clock=time.perf_counter) -> float:
+    """Seconds for `turns` turns of one trial (fresh store, or after a 1e5-turn warm-up), by
+    ``clock`` (wall time; ``time.process_time``: this process's CPU time)."""
     cfg = RunConfig(env=env, store=store, budget=BudgetConfig(episodes=1, turns=turns))
     runner = TrialRunner(cfg, 0)
     if not fresh:
         runner.run(100_000)
-    start = time.perf_counter()
+    start = clock()
     runner.run(turns)
-    return time.perf_counter() - start
+    return clock() - start
+
+
+def rotated_ratio(repeats: int = 7, turns: int = 5_000_000) -> dict:
+    """The turned 20 x 20 lattice's speed over the aligned one's (ROTATED_PAIR), timed
+    interleaved -- rotated, aligned, rotated, ... -- by CPU time, ``repeats`` rounds after a
+    compiling warm-up: ``{"paired": median of the rounds' ratios, "runs": the ratios,
+    "target": ROTATED_TARGET}``. The aligned Model II VQE lattice takes the candidate grid;
+    the turned one its certified cell (``vqe.kernels.rotated``)."""
+    cases = [CASES[name] for name in ROTATED_PAIR]
+    for env, store, _, _ in cases:
+        time_case(env, store, 200_000, fresh=False)
+    runs = []
+    for _ in range(repeats):
+        rot, aligned = (turns / time_case(env, store, turns, False, time.process_time)
+                        for env, store, _, _ in cases)
+        runs.append(rot / aligned)
+    return {"paired": statistics.median(runs), "runs": runs, "target": ROTATED_TARGET}
 
 
 def twin_ratio() -> dict:
@@ -73,6 +98,7 @@ def kernel_cases(repeats: int, only: set[str] | None) -> dict:
                 for _ in range(repeats)]
         out[name] = {"turns_per_s": statistics.median(runs), "target": target,
                      "runs": runs, "turns": turns}
-        print(f"{name:18s} {out[name]['turns_per_s'] / 1e6:8.2f} M turns/s "
-              f"(target {target / 1e6:g})", flush=True)
+        aim = "a reference" if target is None else f"target {target / 1e6:g}"
+        print(f"{name:18s} {out[name]['turns_per_s'] / 1e6:8.2f} M turns/s ({aim})",
+              flush=True)
     return out

@@ -39,7 +39,8 @@ class StoreArrays(NamedTuple):
 
     count: int64[1] rows in use. q: (cap, A) Q rows. visits: (cap,) turns spent per row.
     lo, inv_w: (D,) lattice origin and cells per observation unit; n: int64[1] divisions per dim
-    (KIND_SITES: the lattice the sites are the cell centres of, n = 0 if none).
+    (KIND_SITES: the lattice the sites are the cell centres of; n = -m for a 2-D m x m
+    lattice turned by an angle, ``vqe.kernels.rotated``, lo and inv_w then unused; 0 if none).
     keys: (cap, D) int16 Q-Block cell coordinates; table: (2^k,) int64 slots holding row + 1.
     sites: (cap, D) site coordinates; origin (int8), stage (int16): per-site provenance.
     Grid (vqe.kernels.index): glo, gh, ginv (D,) float64; gdims, gstride (D,) int64;

@@ -48,6 +48,7 @@ from numba import njit
 
 from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
 from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
+from vqe.kernels.rotated import lattice_cell, lattice_frame
 from vqe.kernels.rng import step
 from vqe.kernels.stores import (
     KIND_LATTICE,
@@ -293,6 +294,11 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         if polar:
             polar_table(lo[1], inv_w[1], n_div, p_bound, p_below, p_above)
         p_scale = POLAR_BINS / 4.0
+        # a VQE set that is a turned m x m lattice (n = -m): its cell by arithmetic, certified
+        # (vqe.kernels.rotated), else the candidate grid
+        rot_m = -n_div if kind == KIND_SITES and n_div < 0 else 0
+        ra, rb, rt0, rt1, r_margin = lattice_frame(sites, rot_m) if rot_m > 0 else (
+            0.0, 0.0, 0.0, 0.0, 0.0)
         inv_norm = 1.0 / norm
         row = clock[1]
         t = clock[0]
@@ -438,7 +444,11 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     x[2 * k + 1] = mod360(theta + 180.0) / 360.0
             created = False
             nrow = -1
-            if kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
+            if rot_m > 0:
+                nrow = lattice_cell(x[0], x[1], ra, rb, rt0, rt1, rot_m, r_margin)
+            if nrow >= 0:
+                pass  # the turned lattice's cell, certified
+            elif kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
                 # lattice cell, dim 0 fastest; truncation equals floor here (negative values
                 # clamp to 0 either way); a VQE set that forms a lattice numbers its sites so
                 nrow = 0

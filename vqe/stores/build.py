@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from vqe.kernels.index import LIST_SLACK, MIN_SEGMENT, compact_lists, list_room
+from vqe.kernels.rotated import lattice_size
 from vqe.kernels.stores import (
     KIND_LATTICE,
     KIND_QBLOCK,
@@ -84,6 +85,8 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
     lattice = lattice_of(sites)
     if lattice is not None:  # the lattice the sites form: lo, inv_w, n as a Q-Table's (else n = 0)
         a.update(lo=lattice[0], inv_w=lattice[1], n=np.array([lattice[2]], dtype=np.int64))
+    elif m := lattice_size(sites):  # a turned m x m lattice: n = -m (vqe.kernels.rotated)
+        a.update(n=np.array([-m], dtype=np.int64))
     return StoreArrays(kind=KIND_SITES, **a)
 
 
