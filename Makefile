@@ -7,6 +7,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 BUDGET ?= thesis
 RESULTS ?= results
+# wall seconds per experiment of the last `make thesis` (or demo) run (vqe.records.timings)
+TIMINGS ?= $(RESULTS)/timings.json
 # FIGURES=0: a chapter target runs its experiments only (the demo draws every figure once)
 FIGURES ?= 1
 export NUMBA_CACHE_DIR ?= $(CURDIR)/.numba_cache
@@ -50,7 +52,8 @@ define run_chapter
 	if [ -z "$$ids" ]; then echo "no experiment configs for chapter $(1) in conf/experiment/"; exit 1; fi; \
 	for id in $$ids; do \
 	  echo "== $$id (budget=$(BUDGET), results in $(RESULTS))"; \
-	  $(BIN)/python -m vqe -m +experiment=$$id budget=$(BUDGET) results_dir=$(RESULTS) || exit $$?; \
+	  $(BIN)/python -m vqe.records.timings run $(TIMINGS) $$id -- \
+	    $(BIN)/python -m vqe -m +experiment=$$id budget=$(BUDGET) results_dir=$(RESULTS) || exit $$?; \
 	done
 	@if [ "$(FIGURES)" = 1 ]; then \
 	  $(BIN)/python -m pipelines ch$(1) --results $(RESULTS) --budget $(BUDGET); fi
@@ -74,7 +77,10 @@ chapter6: $(STAMP) ## chapter 6 (the addition method) at BUDGET
 chapter7: $(STAMP) ## chapter 7 (the integration method) at BUDGET
 	$(call run_chapter,7)
 
-thesis: chapter2 chapter3 chapter4 chapter5 chapter6 chapter7 ## every chapter's experiments at BUDGET (thesis)
+thesis: $(STAMP) ## every chapter's experiments at BUDGET (thesis); wall seconds each -> TIMINGS
+	@$(BIN)/python -m vqe.records.timings start $(TIMINGS) --budget $(BUDGET)
+	@$(MAKE) --no-print-directory chapter2 chapter3 chapter4 chapter5 chapter6 chapter7
+	@echo "wall seconds per experiment: $(TIMINGS)"
 
 demo: $(STAMP) ## every experiment at the quick budget (minutes), every figure, the report
 	@$(MAKE) --no-print-directory thesis BUDGET=quick FIGURES=0

@@ -156,12 +156,17 @@ class NNConfig:
     lsh_width: float = 4.0  # lsh: bucket width in units of the median nearest-site spacing
     lsh_fallback: str = "brute"  # lsh, no candidate collides: brute (exact scan) | none (-1)
     rss_trials: int = 0  # trials (the first ones) that also measure a build's resident memory
+    # timing protocol (docs/nn.md): median (wall-clock median of the runs, resident memory in a
+    # fresh child process) | min (minimum CPU time of the runs, resident memory in a child
+    # forked from a warm per-worker server)
+    protocol: str = "median"
 
 
 NN_METHODS = ("brute", "kdtree", "grid", "lsh", "ann")
 NN_ARRANGEMENTS = ("lattice", "rotated", "jittered", "radius", "uniform")
 NN_QUERY_KINDS = ("uniform", "near")
 NN_FALLBACKS = ("brute", "none")
+NN_PROTOCOLS = ("median", "min")
 
 
 @dataclass

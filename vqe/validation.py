@@ -44,6 +44,7 @@ from vqe.config import (
     NN_ARRANGEMENTS,
     NN_FALLBACKS,
     NN_METHODS,
+    NN_PROTOCOLS,
     NN_QUERY_KINDS,
     POLICIES,
     STORES,
@@ -289,6 +290,7 @@ def validate_nn(nn: NNConfig) -> NNConfig:
     _one_of(nn.arrangement, "nn.arrangement", NN_ARRANGEMENTS)
     _one_of(nn.query_kind, "nn.query_kind", NN_QUERY_KINDS)
     _one_of(nn.lsh_fallback, "nn.lsh_fallback", NN_FALLBACKS)
+    _one_of(nn.protocol, "nn.protocol", NN_PROTOCOLS)
     for key in ("n_sites", "dims", "queries", "repeats", "leafsize", "lsh_tables", "lsh_hashes"):
         _check(getattr(nn, key) >= 1, f"nn.{key}", ">= 1", getattr(nn, key))
     for key in ("time_budget", "jitter", "ann_eps", "rss_trials"):

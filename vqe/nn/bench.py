@@ -7,8 +7,10 @@ driver; :func:`table` loops it over a grid for ad-hoc use. Columns (``COLUMNS``,
 method          str     nn.method
 arrangement     str     nn.arrangement (vqe.nn.sites)
 n_sites, dims   int     size of the site set
-build_s         float   median seconds to build the structure over up to nn.repeats builds
-query_s         float   median seconds per query (a batch of n_queries, over ``repeats``)
+build_s         float   seconds to build the structure: the median over up to nn.repeats
+                        builds (nn.protocol=median), or their minimum CPU time (min)
+query_s         float   seconds per query (a batch of n_queries, over ``repeats``; the
+                        median, or the minimum CPU time, likewise)
 bytes           int     the structure's own bytes (``nbytes``)
 recall          float   fraction of queries answered with a site at the exact nearest
                         distance (1.0 for an exact method; ties count as hits)
@@ -24,14 +26,16 @@ fallback_frac   float   LSH: fraction of queries with no colliding candidate (el
                         lsh_fallback = brute (those answers are exact)
 candidates      float   LSH: mean distinct candidates examined per query (else NaN)
 rss_bytes       int     measured RSS kept by one build, in a child process (-1: not
-                        measured; measured in trials < nn.rss_trials, vqe.nn.memory)
+                        measured; measured in trials < nn.rss_trials, vqe.nn.memory; a
+                        fresh child, or under nn.protocol=min one forked from a warm server)
 peak_rss_bytes  int     measured peak RSS over that build (-1: not measured)
 status, message str     ok | unavailable (method cannot run here) | error, and why
 =============== ======= ==============================================================
 
-Timings are wall-clock (``time.perf_counter``) and the only non-deterministic columns, with
-rss; every other column is a pure function of the configuration and the seed. Compiled code
-is warmed up on a tiny set before anything is timed.
+Timings are wall-clock (``time.perf_counter``; CPU time, ``time.process_time``, under
+``nn.protocol=min``) and the only non-deterministic columns, with rss; every other column is a
+pure function of the configuration and the seed. Compiled code is warmed up on a tiny set
+before anything is timed. The protocols: docs/nn.md, "Timing protocol".
 """
 
 from __future__ import annotations
@@ -137,14 +141,27 @@ def clear_caches() -> None:
 def _median_time(fn, repeats: int, budget: float = 0.0) -> tuple[float, object, int]:
     """(median seconds, last result, runs) of up to ``repeats`` runs of fn, stopping early
     once the runs took ``budget`` seconds in all (budget > 0; at least one run)."""
+    return _timed(fn, repeats, budget, time.perf_counter, statistics.median)
+
+
+def _min_cpu_time(fn, repeats: int, budget: float = 0.0) -> tuple[float, object, int]:
+    """(minimum CPU seconds of this process, last result, runs) of up to ``repeats`` runs of
+    fn, stopped like :func:`_median_time` (``nn.protocol=min``, docs/nn.md)."""
+    return _timed(fn, repeats, budget, time.process_time, min)
+
+
+def _timed(fn, repeats: int, budget: float, clock, summary) -> tuple[float, object, int]:
     times, out = [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         out = fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
         if 0.0 < budget <= sum(times):
             break
-    return statistics.median(times), out, len(times)
+    return summary(times), out, len(times)
+
+
+TIMERS = {"median": _median_time, "min": _min_cpu_time}  # nn.protocol -> its timing rule
 
 
 def _row(nn: NNConfig, seed: int, trial: int, **values) -> dict:
@@ -186,11 +203,12 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
                 return frame([_row(nn, ts, trial, status="unavailable",
                                    message="the grid index (vqe.nn.grid) not importable")])
         make_method(nn.method, **params).build(sites[:8]).query(queries[:2])  # warm-up (JIT)
-        build_s, method, _ = _median_time(
+        timer = TIMERS[nn.protocol]
+        build_s, method, _ = timer(
             lambda: make_method(nn.method, **params).build(sites), nn.repeats, nn.time_budget)
         answers = []
-        query_s, _, runs = _median_time(lambda: answers.append(method.query(queries)),
-                                        nn.repeats, nn.time_budget)
+        query_s, _, runs = timer(lambda: answers.append(method.query(queries)), nn.repeats,
+                                 nn.time_budget)
         got = answers[0]
         if any(not np.array_equal(got, a) for a in answers[1:]):
             raise RuntimeError("repeated queries gave different answers")
@@ -201,7 +219,8 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
         if trial < nn.rss_trials:
             from vqe.nn.memory import measure_build_rss
 
-            rss = measure_build_rss(nn.method, sites, params=params)
+            rss = measure_build_rss(nn.method, sites, params=params,
+                                    forked=nn.protocol == "min")
             values.update(rss_bytes=rss["rss_bytes"], peak_rss_bytes=rss["peak_rss_bytes"])
         return frame([_row(nn, ts, trial, **values)])
     except ImportError as err:  # the grid index's module is missing or mid-edit

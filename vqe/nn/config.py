@@ -10,6 +10,7 @@ from vqe.config import (  # noqa: F401  (re-exported for vqe.nn users)
     NN_ARRANGEMENTS,
     NN_FALLBACKS,
     NN_METHODS,
+    NN_PROTOCOLS,
     NN_QUERY_KINDS,
     NNConfig,
 )

@@ -10,6 +10,9 @@
 # measured in a child process on trial 0 of every point. Timing repeats (at most 5) stop once
 # they took nn.time_budget seconds: a batch of 1000 queries at 10^5 sites in 40-D takes
 # seconds, and five of them would make the grid a day's work. Quick: 5 x 3 x 2 x 2 = 60 points.
+# protocol: median (the records' protocol) or min, the same precision in about half the time
+# (docs/nn.md, "Timing protocol"); a different protocol is a different run key, so switching a
+# budget row to min reruns all of its points.
 # Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
 experiment: ch3_nn
 budgets:
@@ -21,6 +24,7 @@ budgets:
     repeats: 5
     time_budget: 1.0
     rss_trials: 1
+    protocol: median
     # the last key varies fastest: the methods of one site set and query kind are adjacent,
     # so a worker reuses the site set and brute force's exact answers (vqe.nn.bench caches)
     grid:
@@ -37,6 +41,7 @@ budgets:
     repeats: 3
     time_budget: 0.0
     rss_trials: 0
+    protocol: median
     grid:
       nn.arrangement: lattice,radius,uniform
       nn.n_sites: 100,1000
@@ -48,6 +53,7 @@ nn:
   repeats: ${budgets.${budget.name}.repeats}
   time_budget: ${budgets.${budget.name}.time_budget}
   rss_trials: ${budgets.${budget.name}.rss_trials}
+  protocol: ${budgets.${budget.name}.protocol}
 
 hydra:
   launcher:
