@@ -2,8 +2,6 @@
 nearest site on every query (random, on and beside cell edges to the last ulp, ties, the arena
 border), and trials with it are the trials of the candidate grid, bit for bit."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -15,9 +13,9 @@ from vqe.kernels.rotated import (
     lattice_nearest_batch,
     lattice_size,
 )
+from vqe.nn.brute import nearest_kernel
 from vqe.stores import sites_store
 from vqe.stores.arrangements import jitter_sites, lattice_sites, rotate_sites
-from vqe.nn.brute import nearest_kernel
 from vqe.trial import TrialRunner, run_trial
 from vqe.twin import run_trial_twin
 
@@ -176,10 +174,10 @@ def test_trials_equal_the_candidate_grids_bit_for_bit(world, n, angle, n_actions
         runner.run(turns, trace=tr)
         traces.append(tr)
     assert fast.counts == slow.counts
-    for f, s in zip(fast.store, slow.store):
+    for f, s in zip(fast.store, slow.store, strict=True):
         if isinstance(f, np.ndarray) and f is not fast.store.n:
             np.testing.assert_array_equal(f, s)
-    for f, s in zip(*traces):
+    for f, s in zip(*traces, strict=True):
         np.testing.assert_array_equal(f, s)
     np.testing.assert_array_equal(fast.pos, slow.pos)
     np.testing.assert_array_equal(fast.rng, slow.rng)

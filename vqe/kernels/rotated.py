@@ -31,9 +31,11 @@ The margin (:func:`lattice_frame`, in cell widths) is 4 times the sum of
   gamma = 4.04 u_r (two differences, two squares, one sum), so the float comparison picks the
   nearest lattice point whenever T exceeds that sum; T >= (the computed distance) - eq.
 
-For a 20 x 20 lattice it is ~1e-11 cell widths: the candidate grid answers ~1 query in 10^10.
-The rows need no map: the sets this detects are whole lattices in row order (every site
-exists), so the cell's row is i + m j.
+For a 20 x 20 lattice it is 7e-10 cell widths (FRAME_TOL's term; the rounding terms are
+~1e-12), so the candidate grid answers about 3 queries in 10^9. The rows need no map: the sets
+this detects are whole lattices in row order (every site exists, inside the box or not), so
+the cell's row is i + m j. A subset of a lattice (say, only the sites inside the box) would
+need a dense map from (i, j) to the row, -1 where the site is absent and the grid answers.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ import numpy as np
 from numba import njit
 
 FRAME_TOL = 1e-12  # cell widths: a site's largest computed offset from its lattice point
-MAX_MARGIN = 1e-6  # cell widths: a larger bound refuses the set (never met: ~1e-11)
+MAX_MARGIN = 1e-6  # cell widths: a larger bound refuses the set (never met: ~1e-9)
 _U = 2.0**-53  # unit roundoff of float64
 
 

@@ -48,8 +48,8 @@ from numba import njit
 
 from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
 from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
-from vqe.kernels.rotated import lattice_cell, lattice_frame
 from vqe.kernels.rng import step
+from vqe.kernels.rotated import lattice_cell, lattice_frame
 from vqe.kernels.stores import (
     KIND_LATTICE,
     KIND_QBLOCK,
