@@ -1,4 +1,4 @@
-"""RESULTS/timings.json (vqe.records.timings): wall seconds per experiment of one run."""
+"""<results_dir>/timings.json (vqe.records.timings): wall seconds per experiment of one run."""
 
 import json
 import subprocess

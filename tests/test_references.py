@@ -44,7 +44,7 @@ TEXT_GLOBS = ("README.md", "Makefile", "pyproject.toml", ".ci/run", "docs/*.md",
 SUFFIXES = ("py", "md", "yaml", "json", "ipynb", "toml", "lock")
 # what ``make demo`` writes into results/ (git-ignored): files, and folders with all below
 GENERATED = ("results/report.md", "results/report.html", "results/figures/", "results/runs/",
-             "results/snapshots/")
+             "results/snapshots/", "results/timings.json")
 
 # what Hydra writes into each job's folder (``<job>/.hydra/config.yaml``)
 HYDRA_JOB_FILES = (".hydra/",)

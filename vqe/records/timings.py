@@ -1,4 +1,4 @@
-"""Wall seconds per experiment of one ``make thesis`` run: ``RESULTS/timings.json``.
+"""Wall seconds per experiment of one ``make thesis`` run: ``<results_dir>/timings.json``.
 
 ``make thesis`` (and ``make demo``, at the quick budget) starts the file anew, then runs every
 experiment through :func:`run`, which adds the experiment's wall seconds as it finishes::
@@ -13,7 +13,7 @@ composition, every trial, the records), ``total_s`` their sum, ``load_average`` 
 1-, 5- and 15-minute load averages as each experiment ended (other work on a shared machine
 inflates wall times: read them against it). A chapter target run alone adds to the file
 (starting one if there is none); a sweep that fails adds nothing. Text only: the file sits
-beside the records (``results/thesis/timings.json`` for the shipped run).
+beside the records (for the shipped run, ``timings.json`` in results/thesis).
 
 ``python -m vqe.records.timings start FILE [--budget B]`` and ``python -m vqe.records.timings
 run FILE ID -- COMMAND ...`` (the Makefile's calls).
