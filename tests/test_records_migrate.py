@@ -22,7 +22,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from vqe.config import RunConfig
-from vqe.records.keys import KEY_VERSION, canonical_json, leaf_params
+from vqe.records.keys import KEY_VERSION, canonical_json, default_params, leaf_params
 from vqe.records.migrate import MigrationError, legacy_files, legacy_key, main, migrate
 from vqe.records.parquet import read_point
 from vqe.records.paths import RecordPaths
@@ -312,8 +312,14 @@ def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
         shipped = THESIS / "runs" / experiment / f.name
         if pq.read_schema(shipped).remove_metadata() == declared():
             assert f.read_bytes() == shipped.read_bytes(), f
-        else:  # shipped before columns declared since: the same table once completed
-            assert read_point(f, f.stem).equals(read_point(shipped, f.stem)), f
+        else:  # shipped before columns declared since: the same table once completed, a
+            # key the point reads (nn.protocol of ch3_nn) holding its default, as migrate fills
+            got, keys = read_point(f, f.stem), config_keys()
+            later = set(declared().names) - set(pq.read_schema(shipped).names)
+            params = {keys[c]: got[c][0].as_py() for c in later if c in keys}
+            defaults = default_params(RunConfig())
+            assert all(v is None or v == defaults[k] for k, v in params.items()), params
+            assert got.equals(read_point(shipped, f.stem, params)), f
         old, new = before[f.stem], read_point(f, f.stem)
         assert new.num_rows == old.num_rows
         for col in old.column_names:  # every value kept, under today's name
