@@ -19,7 +19,15 @@ import numpy as np
 from vqe.config import ADAPTIVE_STORES, LearnerConfig, RunConfig
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import GROWING_KINDS, StoreArrays
-from vqe.kernels.turns import POLICY_CODES, kernel, relocate, set_centres
+from vqe.kernels.turns import (
+    POLICY_CODES,
+    LearnerParams,
+    TurnState,
+    Trace,
+    kernel,
+    no_trace,
+    start,
+)
 from vqe.reads import declares, trial_reads
 from vqe.result import EPISODE_COLUMNS, ORIGIN_TEMPORARY, TrialResult
 from vqe.rng import splitmix64_state
@@ -66,11 +74,13 @@ def build_store(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator) ->
     return sites_store(sites, n_actions, lo, hi, q_init, **kwargs)
 
 
-def learner_parameters(lr: LearnerConfig) -> np.ndarray:
-    """The loop's learner vector (alpha, gamma, epsilon, temperature), vqe.kernels.turns. The
-    loop reads epsilon under epsilon-greedy only and the temperature under softmax only
-    (vqe.reads declares them so)."""
-    return np.array([lr.alpha, lr.gamma, lr.epsilon, lr.temperature])
+def learner_parameters(lr: LearnerConfig) -> LearnerParams:
+    """The loop's learner record (vqe.kernels.turns.LearnerParams). The loop reads epsilon
+    under epsilon-greedy only and the temperature under softmax only (vqe.reads declares them
+    so)."""
+    return LearnerParams(alpha=float(lr.alpha), gamma=float(lr.gamma),
+                         epsilon=float(lr.epsilon), temperature=float(lr.temperature),
+                         policy=POLICY_CODES[lr.policy])
 
 
 class TrialRunner:
@@ -85,18 +95,17 @@ class TrialRunner:
         self.store = build_store(cfg, self.world, setup)
         self.rng = splitmix64_state(stream_seed(self.seed, STREAM_KERNEL))
         lr = cfg.learner
-        self.lp = learner_parameters(lr)
-        self.policy = POLICY_CODES[lr.policy]
+        self.learner = learner_parameters(lr)
         fill_uniform(self.rng, self.store.q[: n_states(self.store)], lr.q_init)
         self.pos = np.zeros(3)
         self.clock = np.array([0, -1], dtype=np.int64)  # turn counter, current row (unknown)
-        centres = np.empty_like(self.world.geo)
-        set_centres(self.world.wp, self.world.geo, 0, centres)
-        relocate(self.world.kind, self.world.wp, self.rng, self.pos, centres)
-        dim = self.world.dim
-        self._no_trace = (np.zeros((0, dim)), np.zeros((0, dim)), np.zeros(0, np.int64),
-                          np.zeros(0, np.int8), np.zeros(0, np.int64))
+        start(self.world.params, self.world.geo, self.rng, self.pos)
+        self._no_trace = no_trace(self.world.dim)
         self.run(0)  # looks up (and creates) the start state's row
+
+    def state(self, counts: np.ndarray) -> TurnState:
+        """The loop's TurnState: this trial's stream, position and clock, ``counts``."""
+        return TurnState(self.rng, self.pos, self.clock, counts)
 
     @property
     def row(self) -> int:
@@ -107,13 +116,13 @@ class TrialRunner:
         """Run n turns; returns (rewards, wall hits). trace: optional tuple of arrays
         (obs (n, D), next_obs (n, D), action (n,) int64, event (n,) int8, row (n,) int64)."""
         counts = np.zeros(2, dtype=np.int64)
+        state = self.state(counts)
         w = self.world
         done = 0
         while done < n or self.clock[1] < 0:
-            tr = self._no_trace if trace is None else tuple(a[done:] for a in trace)
+            tr = self._no_trace if trace is None else Trace(*(a[done:] for a in trace))
             turns = kernel(w.kind, self.store.kind, w.dim, w.n_actions)
-            done += turns(n - done, w.kind, w.wp, w.geo, self.lp, self.policy, *self.store,
-                          self.rng, self.pos, self.clock, counts, *tr)
+            done += turns(n - done, w.params, w.geo, self.learner, self.store, state, tr)
             if done < n or self.clock[1] < 0:
                 if self.store.kind not in GROWING_KINDS:  # only growing stores stop early
                     raise RuntimeError("the turn loop stopped early on a fixed store")

@@ -26,6 +26,7 @@ import dataclasses
 import numpy as np
 
 from vqe.kernels.rng import fill_uniform
+from vqe.kernels.turns import Trace
 from vqe.seeding import stream_seed
 from vqe.stores import n_states, sites_store
 from vqe.worlds.spec import BUGPOS
@@ -74,9 +75,9 @@ class AdaptiveRun:
             self.ctl[3] = a.merge_every
         self._no_tracker = empty_tracker()
         d = w.dim
-        self.trace = (np.zeros((self.chunk, d)), np.zeros((self.chunk, d)),
-                      np.zeros(self.chunk, np.int64), np.zeros(self.chunk, np.int8),
-                      np.zeros(self.chunk, np.int64))
+        self.trace = Trace(np.zeros((self.chunk, d)), np.zeros((self.chunk, d)),
+                           np.zeros(self.chunk, np.int64), np.zeros(self.chunk, np.int8),
+                           np.zeros(self.chunk, np.int64))
         self._q_init, self._lo, self._hi, self._n_actions = q_init, w.obs_low, w.obs_high, \
             n_actions
         self.per_episode: list[tuple[int, int, float, int]] = []
@@ -113,9 +114,8 @@ class AdaptiveRun:
                 greedy, since = self.ctrl.tracker.greedy, self.ctrl.tracker.since
                 if greedy.shape != (n_states(st),) or since.shape != greedy.shape:
                     raise RuntimeError("greedy tracker out of step with the site set")
-            drive(ctl, w.kind, w.wp, w.geo, runner.lp, runner.policy, st, runner.rng,
-                  runner.pos, runner.clock, counts, self.trace, add.pipe.arrays(), greedy,
-                  since)
+            drive(ctl, w, runner.learner, st, runner.state(counts), self.trace,
+                  add.pipe.arrays(), greedy, since)
             add.pipe.sync_out()
             if self.integration:
                 self.ctrl.next_round = int(ctl[2])

@@ -12,8 +12,9 @@ describes any store; ``kind`` picks the behaviour:
   sites within the radius of them; when none is within ``radius`` a new site is created at the
   observation.
 
-The loop takes the fields as separate arguments (``*store``): numba pays a reference-count
-round trip for every array handed to a helper call, so the hot path calls none.
+The store's scalar parameters are a named record per kind (``params``): :class:`RowParams`
+for the stores whose rows are given (lattice, qblock, sites), :class:`RadiusParams` for VQE
+with radius; numba compiles each loop for its kind's record.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ class StoreArrays(NamedTuple):
     cstart (n_buckets + 1,), cand: each bucket's list of sites (KIND_SITES: candidates, CSR;
     KIND_RADIUS: sites within the radius, in segments); fill (n_buckets + 1,): KIND_RADIUS's
     list lengths, then the longest (``vqe.kernels.index``).
-    params: float64 (radius^2, q_init) and, KIND_RADIUS only, the most lists one new site joins.
+    params: the kind's parameter record, RowParams or (KIND_RADIUS) RadiusParams.
     """
 
     kind: int
@@ -69,7 +70,27 @@ class StoreArrays(NamedTuple):
     cstart: np.ndarray
     cand: np.ndarray
     fill: np.ndarray
-    params: np.ndarray
+    params: RowParams | RadiusParams
+
+
+class RowParams(NamedTuple):
+    """Parameters of a lattice, Q-Block or VQE-set store (docs/model.md §4.3, §5)."""
+
+    q_init: float  # a row's Q values start uniform in [0, q_init) (one draw per action)
+
+
+class RadiusParams(NamedTuple):
+    """Parameters of a VQE store with radius (docs/model.md §5.4)."""
+
+    q_init: float  # a row's Q values start uniform in [0, q_init)
+    radius_sq: float  # a new site when the nearest is farther than sqrt(radius_sq)
+    touch: int  # the most bucket lists one new site joins (vqe.kernels.index.list_room)
+
+
+# Bytes the parameters count for in ``vqe.stores.store_nbytes``: those of the float64 vector
+# (radius^2, q_init[, touch]) the loop read before they were named, so that ``store_bytes`` in
+# records stays what it was (docs/interpretations.md).
+PARAMS_NBYTES = {RowParams: 16, RadiusParams: 24}
 
 
 def empty_fields(dim: int, n_actions: int) -> dict:
@@ -83,7 +104,7 @@ def empty_fields(dim: int, n_actions: int) -> dict:
         stage=np.zeros(0, dtype=np.int16), glo=np.zeros(dim), gh=np.ones(dim),
         ginv=np.ones(dim), gdims=np.ones(dim, dtype=np.int64),
         gstride=np.ones(dim, dtype=np.int64), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(),
-        fill=np.zeros(1, dtype=np.int64), params=np.zeros(2),
+        fill=np.zeros(1, dtype=np.int64), params=RowParams(0.0),
     )
 
 

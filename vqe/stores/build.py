@@ -14,6 +14,9 @@ from vqe.kernels.stores import (
     KIND_QBLOCK,
     KIND_RADIUS,
     KIND_SITES,
+    PARAMS_NBYTES,
+    RadiusParams,
+    RowParams,
     StoreArrays,
     empty_fields,
     rehash,
@@ -46,7 +49,7 @@ def qblock_store(n: int, lo, hi, n_actions: int, q_init: float,
     a.update(q=np.zeros((capacity, n_actions)), visits=np.zeros(capacity, dtype=np.int64),
              lo=lo.copy(), inv_w=n / (hi - lo), n=np.array([n], dtype=np.int64),
              keys=np.zeros((capacity, dim), dtype=np.int16),
-             table=np.zeros(4 * capacity, dtype=np.int64), params=np.array([0.0, q_init]))
+             table=np.zeros(4 * capacity, dtype=np.int64), params=RowParams(float(q_init)))
     return StoreArrays(kind=KIND_QBLOCK, **a)
 
 
@@ -80,7 +83,7 @@ def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
              origin=np.broadcast_to(np.asarray(origin, dtype=np.int8), (count,)).copy(),
              stage=np.zeros(count, np.int16) if stage is None else np.asarray(stage, np.int16),
              glo=g.glo, gh=g.gh, ginv=g.ginv, gdims=g.gdims, gstride=g.gstride,
-             cstart=cstart, cand=cand, params=np.array([0.0, q_init]))
+             cstart=cstart, cand=cand, params=RowParams(float(q_init)))
     lattice = lattice_of(sites)
     if lattice is not None:  # the lattice the sites form: lo, inv_w, n as a Q-Table's (else n = 0)
         a.update(lo=lattice[0], inv_w=lattice[1], n=np.array([lattice[2]], dtype=np.int64))
@@ -113,7 +116,7 @@ def radius_store(radius: float, lo, hi, n_actions: int, q_init: float,
              stage=np.zeros(capacity, dtype=np.int16), glo=g.glo, gh=g.gh, ginv=g.ginv,
              gdims=g.gdims, gstride=g.gstride, cstart=np.zeros(g.n_buckets + 1, dtype=np.int64),
              cand=np.zeros(max(16 * capacity, 2 * list_room(0, touch)), dtype=np.int64),
-             fill=fill, params=np.array([radius * radius, q_init, touch]))
+             fill=fill, params=RadiusParams(float(q_init), float(radius * radius), touch))
     return StoreArrays(kind=KIND_RADIUS, **a)
 
 
@@ -157,7 +160,7 @@ def _grown_lengths(st: StoreArrays) -> dict[str, int]:
     if st.kind == KIND_QBLOCK:
         out["table"] = 4 * cap
     else:
-        need = _compacted_slots(st.fill) + int(list_room(st.fill[-1], int(st.params[2])))
+        need = _compacted_slots(st.fill) + int(list_room(st.fill[-1], st.params.touch))
         out["cand"] = max(st.cand.shape[0], 2 * need)
     return out
 
@@ -169,7 +172,7 @@ def grown_nbytes(st: StoreArrays) -> int:
 
 def _nbytes_with(st: StoreArrays, lengths: dict[str, int]) -> int:
     """Bytes of the store's arrays once those named in ``lengths`` have that many rows."""
-    total = 0
+    total = PARAMS_NBYTES[type(st.params)]
     for name, arr in st._asdict().items():
         if isinstance(arr, np.ndarray):
             rows = lengths.get(name)
@@ -212,8 +215,10 @@ def n_states(st: StoreArrays) -> int:
 
 
 def store_nbytes(st: StoreArrays) -> int:
-    """Bytes held by the store's arrays (allocated, not just used)."""
-    return int(sum(v.nbytes for v in st if isinstance(v, np.ndarray)))
+    """Bytes held by the store's arrays (allocated, not just used), and its parameters as the
+    float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``)."""
+    return PARAMS_NBYTES[type(st.params)] + int(
+        sum(v.nbytes for v in st if isinstance(v, np.ndarray)))
 
 
 def cell_centres(st: StoreArrays, rows: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vqe.kernels.stores import KIND_LATTICE, StoreArrays, empty_fields
+from vqe.kernels.stores import KIND_LATTICE, RowParams, StoreArrays, empty_fields
 from vqe.stores.memory import MemoryBudgetError, gib, lattice_bytes
 
 
@@ -27,5 +27,5 @@ def lattice_store(n: int, lo, hi, n_actions: int, q_init: float,
     a = empty_fields(dim, n_actions)
     a.update(count=np.array([cells], dtype=np.int64), q=np.zeros((cells, n_actions)),
              visits=np.zeros(cells, dtype=np.int64), lo=lo.copy(), inv_w=n / (hi - lo),
-             n=np.array([n], dtype=np.int64), params=np.array([0.0, q_init]))
+             n=np.array([n], dtype=np.int64), params=RowParams(float(q_init)))
     return StoreArrays(kind=KIND_LATTICE, **a)

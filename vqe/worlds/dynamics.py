@@ -1,8 +1,10 @@
 """The worlds' dynamics in plain Python: Model II (BugPos), Model I (BaitViewWorld), bait world.
 
-These are the readable reference (docs/model.md §3, thesis 4.2); the compiled loop
-(``vqe.kernels.turns``) computes the same floating-point operations in the same order, and the
-twin (``vqe.twin``) and the Gymnasium environments (``vqe.worlds.gym_envs``) are built on them.
+These are the readable reference (docs/model.md §3, thesis 4.2), written apart from the
+compiled world modules (``vqe.worlds.model2``, ``vqe.worlds.baitview``) so that they check
+them: the same floating-point operations in the same order, from the same ``Params`` record
+(``WorldSpec.params``, the one place a world's parameters are defined). The twin
+(``vqe.twin``) and the Gymnasium environments (``vqe.worlds.gym_envs``) are built on them.
 
 State: an ``Agent`` (x, y in arena units; heading in degrees, CCW from +x; turn counter t).
 Randomness: a ``vqe.rng.Xoshiro256`` stream, drawn in the kernel's order.
@@ -13,11 +15,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from vqe.kernels import turns as k
 from vqe.rng import Xoshiro256
+from vqe.worlds.events import EVENT_NONE, EVENT_REWARD, EVENT_WALL
 from vqe.worlds.spec import BUGPOS, WorldSpec
 
-EVENT_NONE, EVENT_REWARD, EVENT_WALL = k.EVENT_NONE, k.EVENT_REWARD, k.EVENT_WALL
+__all__ = ["EVENT_NONE", "EVENT_REWARD", "EVENT_WALL", "Agent", "World"]
 _DEG = math.pi / 180.0
 
 
@@ -34,20 +36,23 @@ class World:
 
     def __init__(self, spec: WorldSpec):
         self.spec = spec
-        wp = [float(v) for v in spec.wp]
-        self.arena = wp[k.W_ARENA]
-        self.step_length = wp[k.W_STEP]
-        self.goal, self.wall = wp[k.W_GOAL], wp[k.W_WALL]
-        self.terminal = wp[k.W_TERMINAL] != 0.0
-        self.disc_sq = wp[k.W_RADIUS] * wp[k.W_RADIUS]
-        self.step_min, self.step_max = wp[k.W_STEP_MIN], wp[k.W_STEP_MAX]
-        self.random_step = wp[k.W_RANDOM_STEP] != 0.0
-        self.turn, self.half = wp[k.W_TURN], wp[k.W_HALF]
-        self.moving = wp[k.W_MOVING] != 0.0
-        self.moving_radius, self.period = wp[k.W_MOVING_RADIUS], int(wp[k.W_MOVING_PERIOD])
-        self.norm = wp[k.W_NORM]
-        self.geo = [(float(a), float(b)) for a, b in spec.geo]
+        p = spec.params  # vqe.worlds.model2.Params or vqe.worlds.baitview.Params
         self.is_bugpos = spec.kind == BUGPOS
+        self.arena = p.arena
+        self.step_length = p.step
+        self.goal, self.wall = p.goal_reward, p.wall_reward
+        self.terminal = bool(p.terminal)
+        self.geo = [(float(a), float(b)) for a, b in spec.geo]
+        if self.is_bugpos:
+            self.disc_sq = p.reward_radius * p.reward_radius
+            self.random_step = self.moving = False
+        else:
+            self.step_min, self.step_max = p.step_min, p.step_max
+            self.random_step = bool(p.random_step)
+            self.turn, self.half = p.turn_angle, p.bait_half
+            self.moving = bool(p.moving)
+            self.moving_radius, self.period = p.moving_radius, p.moving_period
+            self.norm = p.norm
 
     # -- geometry
     def centres(self, t: int) -> list[tuple[float, float]]:
