@@ -6,7 +6,7 @@ Used by tests/test_kernel_cache.py from fresh processes that share one numba cac
 (``NUMBA_CACHE_DIR``): the first process fills the cache in one order, the second loads it in
 another. Each case is checked here against an independent answer (the plain-Python twin for a
 fixed store; for an adaptive store, the reference controller, whose kernel calls go straight
-to the ``kernel(world, kind, dim, actions)`` loops instead of ``run_site_turns``), and its
+to the ``kernel(world, kind, dim, actions)`` loops instead of the chunk loops), and its
 records are written to OUT.json (a hash per case) so that the test can also compare processes.
 ``ORDER_SEED`` 0 keeps the listed order; any other value shuffles it.
 """
@@ -39,7 +39,7 @@ _M2_ADD = {"target": 40, "stv_batch": 400, "chunk": 700}
 _M1_ADD = {"target": 60, "stv_batch": 300}
 
 # (case id, config): together they run every loop of vqe.kernels.turns.LOOPS, each
-# specialised loop and each general one, and run_site_turns's four branches (adaptive cases).
+# specialised loop and each general one, and the chunk loops' four branches (adaptive cases).
 CASES: tuple[tuple[str, RunConfig], ...] = (
     ("m2_lattice_4", _cfg("model2", "lattice", 4, n=6)),
     ("m2_lattice_3", _cfg("model2", "lattice", 3, n=6)),
@@ -99,7 +99,7 @@ def _check_adaptive(cfg: RunConfig, result) -> None:
     if not result.equals(reference):
         raise AssertionError("compiled chunk loop differs from the reference controller")
     if result.extra["added"].sum() == 0:
-        raise AssertionError("no VQE was added: the case does not exercise run_site_turns")
+        raise AssertionError("no VQE was added: the case does not exercise the chunk loop")
 
 
 def main(order_seed: int, out: str, which: str = "all") -> None:

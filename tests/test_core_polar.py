@@ -8,7 +8,7 @@ import pytest
 
 from vqe.config import EnvConfig, LearnerConfig, RunConfig, StoreConfig
 from vqe.kernels.polar import POLAR_BINS, polar_table, pseudo_angle
-from vqe.kernels.turns import W_ARENA, W_NORM, W_STEP, kernel, set_centres
+from vqe.kernels.turns import Trace, TurnState, kernel
 from vqe.stores.arrangements import jitter_sites, lattice_of, lattice_sites, rotate_sites
 from vqe.trial import TrialRunner
 
@@ -75,12 +75,13 @@ def _one_turn(runner, store, start, traced):
     w = runner.world
     st = store._replace(**{f: v.copy() for f, v in store._asdict().items()
                            if isinstance(v, np.ndarray)})  # Q-Block adds cells
-    trace = (np.zeros((1, w.dim)), np.zeros((1, w.dim)), np.zeros(1, np.int64),
-             np.zeros(1, np.int8), np.zeros(1, np.int64)) if traced else runner._no_trace
+    trace = Trace(np.zeros((1, w.dim)), np.zeros((1, w.dim)), np.zeros(1, np.int64),
+                  np.zeros(1, np.int8), np.zeros(1, np.int64)) if traced else runner._no_trace
     clock = np.array([0, 0], dtype=np.int64)
     turns = kernel(w.kind, st.kind, w.dim, w.n_actions)
-    turns(1, w.kind, w.wp, w.geo, runner.lp, runner.policy, *st, runner.rng.copy(),
-          np.array(start, dtype=np.float64), clock, np.zeros(2, np.int64), *trace)
+    state = TurnState(runner.rng.copy(), np.array(start, dtype=np.float64), clock,
+                      np.zeros(2, np.int64))
+    turns(1, w.params, w.geo, runner.learner, st, state, trace)
     return int(clock[1]), trace[1][0] if traced else None
 
 
@@ -89,9 +90,9 @@ def _starts_near_boundaries(runner, store, rng, bait_index=0):
     relative angle, or of both, at relative offsets from 0 to 1e-8 (the rounding of the move:
     ~1e-15), the ends inside the arena."""
     w = runner.world
-    norm, step, arena = w.wp[W_NORM], w.wp[W_STEP], w.wp[W_ARENA]
+    norm, step, arena = w.params.norm, w.params.step, w.params.arena
     centres = np.empty_like(w.geo)
-    set_centres(w.wp, w.geo, 1, centres)  # where the baits are after the turn
+    w.module.areas(w.params, w.geo, 1, centres)  # where the baits are after the turn
     bait = centres[bait_index]
     n, d = int(store.n[0]), 2 * bait_index
     lo, inv_w = store.lo[d: d + 2], store.inv_w[d: d + 2]

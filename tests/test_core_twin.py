@@ -19,7 +19,7 @@ import pytest
 
 from vqe.config import BudgetConfig, EnvConfig, LearnerConfig, RunConfig, StoreConfig
 from vqe.kernels.stores import KIND_LATTICE, KIND_QBLOCK, KIND_RADIUS, KIND_SITES
-from vqe.kernels.turns import POLICY_CODES, W_MOVING, W_RANDOM_STEP, W_TERMINAL
+from vqe.kernels.turns import POLICY_CODES
 from vqe.trial import TrialRunner, run_trial
 from vqe.twin import run_trial_twin
 from vqe.worlds.spec import BAITVIEW, BUGPOS
@@ -80,8 +80,9 @@ def what_ran(r: TrialRunner, c: Case) -> dict[str, Any]:
     w, st = r.world, r.store
     count = int(st.count[0])
     env = {"n_actions": w.n_actions, "action_directions": w.geo.shape[0] if c.env == "model2"
-           else None, "terminal": bool(w.wp[W_TERMINAL]),
-           "random_step": bool(w.wp[W_RANDOM_STEP]), "moving": bool(w.wp[W_MOVING])}
+           else None, "terminal": w.params.terminal,
+           "random_step": getattr(w.params, "random_step", False),  # Model II has neither
+           "moving": getattr(w.params, "moving", False)}
     if "action_angle" in c.env_kw:
         env["action_angle"] = round(math.degrees(math.atan2(w.geo[0, 1], w.geo[0, 0])), 9)
     if c.env == "baitworld":
@@ -94,8 +95,8 @@ def what_ran(r: TrialRunner, c: Case) -> dict[str, Any]:
     if st.kind == KIND_SITES:  # a VQE set known as a lattice keeps its n; any other: 0
         store["lattice_n"] = int(st.n[0])
     if st.kind == KIND_RADIUS:
-        store["radius"] = math.sqrt(st.params[0])
-    return {"world": w.kind, "dim": w.dim, "store": st.kind, "policy": r.policy, "env": env,
+        store["radius"] = math.sqrt(st.params.radius_sq)
+    return {"world": w.kind, "dim": w.dim, "store": st.kind, "policy": r.learner.policy, "env": env,
             "store_kw": store}
 
 

@@ -41,9 +41,8 @@ def test_every_specialisation_has_its_own_name():
 def _arrays(cfg: RunConfig):
     runner = TrialRunner(cfg, 0)
     w = runner.world
-    trace = runner._no_trace
-    return runner, (w.kind, w.wp, w.geo, runner.lp, runner.policy, *runner.store, runner.rng,
-                    runner.pos, runner.clock, np.zeros(2, dtype=np.int64), *trace)
+    return runner, (w.params, w.geo, runner.learner, runner.store,
+                    runner.state(np.zeros(2, dtype=np.int64)), runner._no_trace)
 
 
 def _cfg(world, store, n_actions=3, n_baits=1):
@@ -54,16 +53,23 @@ def _cfg(world, store, n_actions=3, n_baits=1):
 
 @pytest.mark.parametrize("cfg, key, message", [
     (_cfg("model2", "vqe", 3), (WORLD_BUGPOS, KIND_SITES, 2, 4), "number of actions"),
-    (_cfg("model2", "vqe", 4), (WORLD_BUGPOS, KIND_LATTICE, 2, 4), "world or store kind"),
-    (_cfg("model1", "vqe"), (WORLD_BUGPOS, KIND_SITES, 0, 0), "world or store kind"),
+    (_cfg("model2", "vqe", 4), (WORLD_BUGPOS, KIND_LATTICE, 2, 4), "store kind"),
     (_cfg("baitworld", "vqe", n_baits=2), (WORLD_BAITVIEW, KIND_SITES, 2, 3),
      "observation dimensions"),
-], ids=["actions", "kind", "world", "dimensions"])
+    (_cfg("model1", "vqe"), (WORLD_BUGPOS, KIND_SITES, 0, 0), "world"),
+], ids=["actions", "kind", "dimensions", "world"])
 def test_a_loop_refuses_arguments_of_another_specialisation(cfg, key, message):
+    """A mix-up of store kind, dimensions or actions is a ValueError on entry; another
+    world's Params does not compile for the loop (numba's typing error names the field the
+    loop's world reads)."""
     runner, args = _arrays(cfg)
     before = runner.store.q.copy()
-    with pytest.raises(ValueError, match=message):
-        LOOPS[key](5, *args)
+    if message == "world":
+        with pytest.raises(numba.core.errors.TypingError, match="reward_radius"):
+            LOOPS[key](5, *args)
+    else:
+        with pytest.raises(ValueError, match=message):
+            LOOPS[key](5, *args)
     assert np.array_equal(runner.store.q, before)  # refused before the first turn
 
 

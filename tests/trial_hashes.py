@@ -56,7 +56,8 @@ def _case(name, world, store, policy, turns=0, store_fields=None, learner=None, 
 
 def cases() -> list[tuple[str, RunConfig]]:
     """(name, configuration) of every hashed trial."""
-    out = [_case(f"{w}-{s}-{p}", w, s, p) for w, s, p in itertools.product(WORLDS, STORES, POLICIES)]
+    out = [_case(f"{w}-{s}-{p}", w, s, p)
+           for w, s, p in itertools.product(WORLDS, STORES, POLICIES)]
     extra = [
         # world switches
         ("model1-lattice-egreedy-random_step", "model1", "lattice", "egreedy", 0, None, None,

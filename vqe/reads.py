@@ -32,7 +32,7 @@ NOT_KEYS = frozenset(EXECUTION_KEYS) | {"trials"}  # where/how a run executes; r
 RECORD_KEYS = ("experiment", "seed", "budget.name", "budget.episodes", "budget.turns")
 
 # ---- vqe.trial:run_trial ------------------------------------------------------------------
-# The world: read by every world, then by each world (vqe/worlds/spec.py, vqe/kernels/turns.py:
+# The world: read by every world, then by each world (vqe/worlds/model2.py, vqe/worlds/baitview.py:
 # Model II moves along N directions into a disc; Model I and the bait world turn, and find
 # square baits; the bait world places n_baits of them and never moves them).
 ENV_COMMON = ("env.name", "env.arena", "env.step", "env.goal_reward", "env.wall_reward",

@@ -22,8 +22,8 @@ from vqe.kernels.stores import GROWING_KINDS, StoreArrays
 from vqe.kernels.turns import (
     POLICY_CODES,
     LearnerParams,
-    TurnState,
     Trace,
+    TurnState,
     kernel,
     no_trace,
     start,

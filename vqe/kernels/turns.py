@@ -8,13 +8,14 @@ action selection (1 draw; epsilon-greedy's random branch a 2nd), step length (Mo
 random steps), Q values of a row created for s' (one per action), relocation (2 per try, then
 the heading in Model I), Q values of a row created after relocation. ``vqe.twin`` is this loop
 in plain Python, draw for draw. On lattice stores in Model I and the bait world, an untraced
-turn finds the cells of s' without computing the observation (the world's ``fast_cells``,
+turn finds the cells of s' without computing the observation (worlds with ``FAST_CELLS``,
 ``vqe.kernels.polar``), with the same result.
 
 A world is a plug-in: a module (``vqe.worlds.model2``, ``vqe.worlds.baitview``; docs/design.md,
 "Worlds") with its ``Params`` record and compiled, inlined functions the loop calls for every
 world-specific step (``reset``, ``move``, ``outcome``, ``reward``, ``terminated``,
-``observe``, ...). The store's lookup, observation -> row, is one function (:func:`store_row`).
+``observe``, ...). The store's lookup, observation -> row, is one section of the loop, a
+branch per store kind ("value store" below).
 
 How it is compiled: the loop is compiled once per (world module, store kind) pair
 (``kernel``), with both as constants, so the branches of the other stores are compiled away
@@ -48,7 +49,7 @@ import numpy as np
 from numba import njit
 
 from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
-from vqe.kernels.polar import POLAR_BINS
+from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
 from vqe.kernels.rng import step
 from vqe.kernels.stores import (
     KIND_LATTICE,
@@ -155,102 +156,6 @@ def _new_row_values(row, q, visits, count, q_init, s0, s1, s2, s3):
     return s0, s1, s2, s3
 
 
-@njit(cache=True, inline="always")
-def store_row(kind, st, x, coord, clear, dim, n_div, mask, r_sq, r_list):
-    """The store's lookup (docs/model.md §5): the row of observation x, and whether it was
-    just created (its Q values not drawn yet). ``coord`` (dim,) int64: the lattice cells, given
-    when ``clear`` (the world's shortcut found them), else computed here. ``n_div``: the
-    lattice's divisions (KIND_SITES: > 0 when the sites are a lattice's cell centres, numbered
-    as its cells); ``mask``: Q-Block's table size - 1; ``r_sq``, ``r_list``: VQE with radius's
-    squared radius and list radius. Returns (row, created)."""
-    created = False
-    nrow = -1
-    if kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
-        # lattice cell, dim 0 fastest; truncation equals floor here (negative values
-        # clamp to 0 either way); a VQE set that forms a lattice numbers its sites so
-        lo, inv_w = st.lo, st.inv_w
-        nrow = 0
-        mult = 1
-        for d in range(dim):
-            if not clear:
-                coord[d] = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
-            nrow += coord[d] * mult
-            mult *= n_div
-        if kind == KIND_QBLOCK:
-            # Q-Block: open addressing, linear probing; a new cell appends a row
-            keys, table = st.keys, st.table
-            h = np.uint64(0)
-            for d in range(dim):
-                h = hash_step(h, coord[d])
-            slot = hash_final(h) & mask
-            while True:
-                entry = table[slot]
-                if entry == 0:
-                    nrow = st.count[0]
-                    for d in range(dim):
-                        keys[nrow, d] = coord[d]
-                    table[slot] = nrow + 1
-                    created = True
-                    break
-                same = True
-                for d in range(dim):
-                    if keys[entry - 1, d] != coord[d]:
-                        same = False
-                        break
-                if same:
-                    nrow = entry - 1
-                    break
-                slot = (slot + np.uint64(1)) & mask
-    elif kind == KIND_SITES:
-        # VQE set: nearest among the candidates of x's bucket (ties -> lowest index)
-        sites, cstart, cand = st.sites, st.cstart, st.cand
-        cell = 0
-        for d in range(dim):
-            cell += bucket_coord(x[d], st.glo[d], st.ginv[d], st.gdims[d]) * st.gstride[d]
-        best = np.inf
-        ucell = np.uint64(cell)
-        first, end = np.uint64(cstart[ucell]), np.uint64(cstart[ucell + np.uint64(1)])
-        for m in range(first, end):
-            j = np.uint64(cand[m])
-            dist = 0.0
-            for d in range(dim):
-                diff = x[d] - sites[j, d]
-                dist += diff * diff
-            if dist < best:
-                best = dist
-                nrow = np.int64(j)
-    else:
-        # VQE with radius (thesis 4.3): the nearest site within the radius, else a new
-        # site at x (ties -> lowest index). x's bucket lists every site within the
-        # radius of it, in increasing index order (vqe.kernels.index).
-        sites, cstart, cand, fill = st.sites, st.cstart, st.cand, st.fill
-        cell = 0
-        for d in range(dim):
-            cell += bucket_coord(x[d], st.glo[d], st.ginv[d], st.gdims[d]) * st.gstride[d]
-        best = r_sq
-        ucell = np.uint64(cell)
-        start = np.uint64(cstart[ucell])
-        for m in range(start, start + np.uint64(fill[ucell])):
-            j = np.uint64(cand[m])
-            dist = 0.0
-            for d in range(dim):
-                diff = x[d] - sites[j, d]
-                dist += diff * diff
-            if dist < best or (dist == best and nrow < 0):
-                best = dist
-                nrow = np.int64(j)
-        if nrow < 0:
-            nrow = st.count[0]
-            for d in range(dim):
-                sites[nrow, d] = x[d]
-            st.origin[nrow] = ORIGIN_RADIUS
-            st.stage[nrow] = 0
-            radius_insert(x, nrow, r_list, st.glo, st.gh, st.ginv, st.gdims, st.gstride, fill,
-                          cstart, cand)
-            created = True
-    return nrow, created
-
-
 # ---------------------------------------------------------------- the loop
 KIND_NAMES = {KIND_LATTICE: "lattice", KIND_QBLOCK: "qblock", KIND_SITES: "sites",
               KIND_RADIUS: "radius"}
@@ -306,6 +211,8 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         r_list = math.sqrt(r_sq) * LIST_SLACK
         touch = store.params.touch if kind == KIND_RADIUS else 0
         table, cstart, cand, fill = store.table, store.cstart, store.cand, store.fill
+        keys, sites, origin, stage = store.keys, store.sites, store.origin, store.stage
+        glo, gh, ginv, gdims, gstride = store.glo, store.gh, store.ginv, store.gdims, store.gstride
         n_buckets = fill.shape[0] - 1
         n_div = store.n[0]
         x = np.empty(dim)
@@ -316,18 +223,24 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         # reward areas (the bait world: the baits): a constant in a fixed_dim loop
         n_areas = W.n_areas(geo, fixed_dim)
         mask = np.uint64(table.shape[0] - 1)
-        # the world's shortcut to lattice cells (Model I, bait world: vqe.kernels.polar),
-        # when the store is a lattice (n_div > 0: the Q-Table, Q-Block, or a VQE set that
-        # forms one) and the observation is not traced
+        # lattice cells without atan2 (vqe.kernels.polar) after a move in a world whose
+        # observation is polar (FAST_CELLS: Model I, the bait world), when the store is a
+        # lattice (n_div > 0: the Q-Table, Q-Block, or a VQE set that forms one) whose angle
+        # dimensions share one geometry, and the observation is not traced
+        inv_w = store.inv_w
         polar = (fast and not record and n_div > 0
                  and (kind == KIND_LATTICE or kind == KIND_QBLOCK or kind == KIND_SITES))
+        for k in range(1, n_areas):
+            if lo[2 * k + 1] != lo[1] or inv_w[2 * k + 1] != inv_w[1]:
+                polar = False
         bins = POLAR_BINS if polar else 1  # (the adaptive methods call in chunks of ~1000 turns)
         p_bound = np.full(bins, np.nan)
         p_below = np.zeros(bins, dtype=np.int64)
         p_above = np.zeros(bins, dtype=np.int64)
         if polar:
-            polar = W.fast_cells_setup(lo, store.inv_w, n_div, n_areas, p_bound, p_below,
-                                       p_above)
+            polar_table(lo[1], inv_w[1], n_div, p_bound, p_below, p_above)
+        p_scale = POLAR_BINS / 4.0
+        inv_norm = 1.0 / world.norm if fast else 1.0
         row = clock[1]
         t = clock[0]
         W.areas(world, geo, t, centres)
@@ -391,16 +304,121 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     W.advance(world, t + 1, centres)
                     moved = True
 
-            # ---- observe (the world: docs/model.md §3), or its shortcut to lattice cells
+            # ---- the polar shortcut (vqe.kernels.polar): each bait's cells from u0 and from the
+            # pseudo-angle of d turned by minus the heading (memo row 16: the world's move
+            # keeps the heading's cos and sin there), when clear of every boundary. (Written
+            # out here: as an inlined function it slowed every turn of these loops 3-4 x, run
+            # or not.)
             clear = polar and moved
             if clear:
-                clear = W.fast_cells(world, centres, n_areas, px, py, memo, lo, store.inv_w,
-                                     n_div, p_bound, p_below, p_above, coord)
+                cos_h, sin_h = memo[16, 1], memo[16, 2]
+                for k in range(n_areas):
+                    dx = centres[k, 0] - px
+                    dy = centres[k, 1] - py
+                    u0 = (math.sqrt(dx * dx + dy * dy) * inv_norm - lo[2 * k]) * inv_w[2 * k]
+                    pa = pseudo_angle(dx * cos_h + dy * sin_h, dy * cos_h - dx * sin_h)
+                    edge = math.floor(u0 + 0.5)
+                    if not (pa >= -2.0  # not NaN (the agent on the bait's centre)
+                            and (abs(u0 - edge) > U_MARGIN or edge < 1.0
+                                 or edge > n_div - 1)):
+                        clear = False
+                        break
+                    b = min(np.uint64((pa + 2.0) * p_scale), np.uint64(POLAR_BINS - 1))
+                    gap = pa - p_bound[b]
+                    if not abs(gap) >= P_MARGIN:
+                        clear = False
+                        break
+                    coord[2 * k] = min(max(int(math.floor(u0)), 0), n_div - 1)
+                    coord[2 * k + 1] = p_above[b] if gap >= 0.0 else p_below[b]
+            # ---- observe (the world: docs/model.md §3), unless the shortcut found the cells
             if not clear:
                 W.observe(world, centres, n_areas, px, py, ph, x)
             # ---- value store: observation x -> row (docs/model.md §5)
-            nrow, created = store_row(kind, store, x, coord, clear, dim, n_div, mask, r_sq,
-                                      r_list)
+            # (written out, not a function: numba wraps an inlined call in reference-count
+            # updates of the arrays it is handed, which cost 3 x a Model I turn here; the
+            # lookup of each store kind is one branch: add a kind as a branch)
+            created = False
+            nrow = -1
+            if kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
+                # lattice cell, dim 0 fastest; truncation equals floor here (negative values
+                # clamp to 0 either way); a VQE set that forms a lattice numbers its sites so
+                nrow = 0
+                mult = 1
+                for d in range(dim):
+                    if not clear:
+                        coord[d] = min(max(int((x[d] - lo[d]) * inv_w[d]), 0), n_div - 1)
+                    nrow += coord[d] * mult
+                    mult *= n_div
+                if kind == KIND_QBLOCK:
+                    # Q-Block: open addressing, linear probing; a new cell appends a row
+                    h = np.uint64(0)
+                    for d in range(dim):
+                        h = hash_step(h, coord[d])
+                    slot = hash_final(h) & mask
+                    while True:
+                        entry = table[slot]
+                        if entry == 0:
+                            nrow = count[0]
+                            for d in range(dim):
+                                keys[nrow, d] = coord[d]
+                            table[slot] = nrow + 1
+                            created = True
+                            break
+                        same = True
+                        for d in range(dim):
+                            if keys[entry - 1, d] != coord[d]:
+                                same = False
+                                break
+                        if same:
+                            nrow = entry - 1
+                            break
+                        slot = (slot + np.uint64(1)) & mask
+            elif kind == KIND_SITES:
+                # VQE set: nearest among the candidates of x's bucket (ties -> lowest index)
+                cell = 0
+                for d in range(dim):
+                    cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                best = np.inf
+                ucell = np.uint64(cell)
+                first, end = np.uint64(cstart[ucell]), np.uint64(cstart[ucell + np.uint64(1)])
+                for m in range(first, end):
+                    j = np.uint64(cand[m])
+                    dist = 0.0
+                    for d in range(dim):
+                        diff = x[d] - sites[j, d]
+                        dist += diff * diff
+                    if dist < best:
+                        best = dist
+                        nrow = np.int64(j)
+            else:
+                # VQE with radius (thesis 4.3): the nearest site within the radius, else a new
+                # site at x (ties -> lowest index). x's bucket lists every site within the
+                # radius of it, in increasing index order (vqe.kernels.index).
+                cell = 0
+                for d in range(dim):
+                    cell += bucket_coord(x[d], glo[d], ginv[d], gdims[d]) * gstride[d]
+                best = r_sq
+                ucell = np.uint64(cell)
+                start = np.uint64(cstart[ucell])
+                for m in range(start, start + np.uint64(fill[ucell])):
+                    j = np.uint64(cand[m])
+                    dist = 0.0
+                    for d in range(dim):
+                        diff = x[d] - sites[j, d]
+                        dist += diff * diff
+                    if dist < best or (dist == best and nrow < 0):
+                        best = dist
+                        nrow = np.int64(j)
+                if nrow < 0:
+                    nrow = count[0]
+                    for d in range(dim):
+                        sites[nrow, d] = x[d]
+                    origin[nrow] = ORIGIN_RADIUS
+                    stage[nrow] = 0
+                    radius_insert(x, nrow, r_list, glo, gh, ginv, gdims, gstride,
+                                  fill, cstart, cand)
+                    created = True
+            # ---- (end of the value store)
             if created:
                 s0, s1, s2, s3 = _new_row_values(nrow, q, visits, count, q_init,
                                                  s0, s1, s2, s3)

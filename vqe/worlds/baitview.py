@@ -10,9 +10,11 @@ reward areas are k closed squares of half-width ``bait_half`` centred on ``geo``
 ``moving_period`` turns). The observation has two dimensions per bait: distance / (2 arena
 sqrt 2) and (angle to the bait - heading + 180) / 360, the angle wrapped to [-180, 180).
 
-World interface: as ``vqe.worlds.model2`` (docs/design.md, "Worlds"). ``FAST_CELLS``: on a
-lattice store whose angle dimensions share one geometry, the loop finds the cells of an
-untraced observation from the geometry without atan2 (``fast_cells``, vqe.kernels.polar).
+World interface: as ``vqe.worlds.model2`` (docs/design.md, "Worlds"). ``FAST_CELLS``: the
+observation is polar (distance and angle per bait, ``norm`` the distance scale, the heading's
+cos and sin in row 16 of the ``move`` memo), so on a lattice store whose angle dimensions
+share one geometry the loop finds the cells of an untraced observation without atan2
+(vqe.kernels.polar).
 """
 
 from __future__ import annotations
@@ -24,14 +26,13 @@ import numpy as np
 from numba import njit
 
 from vqe.config import EnvConfig
-from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
 from vqe.kernels.rng import step as draw
 from vqe.worlds.events import EVENT_NONE, EVENT_REWARD, EVENT_WALL
 
 NAME = "baitview"  # the loops' names (vqe.kernels.turns.loop_name)
 WORLD = 1  # vqe.worlds.spec.BAITVIEW
 OBS_DIM = 0  # 2 per bait: from the geometry
-FAST_CELLS = True
+FAST_CELLS = True  # the loop's polar shortcut applies (vqe.kernels.polar)
 N_ACTIONS = 3  # ahead, turn right, turn left
 MEMO_ROWS = 17  # the heading memo: 16 sectors of 30 degrees, then the current heading
 _DEG = math.pi / 180.0
@@ -239,43 +240,3 @@ def observe(p, centres, n, x, y, h, obs):
         obs[2 * k] = math.sqrt(dx * dx + dy * dy) / p.norm
         theta = math.atan2(dy, dx) / _DEG - h
         obs[2 * k + 1] = mod360(theta + 180.0) / 360.0
-
-
-@njit(cache=True, inline="always")
-def fast_cells_setup(lo, inv_w, n_div, n, p_bound, p_below, p_above):
-    """Whether the shortcut applies to a lattice of n_div divisions at (lo, inv_w): every
-    bait's angle dimension has the same geometry. Fills the pseudo-angle table if so."""
-    for k in range(1, n):
-        if lo[2 * k + 1] != lo[1] or inv_w[2 * k + 1] != inv_w[1]:
-            return False
-    polar_table(lo[1], inv_w[1], n_div, p_bound, p_below, p_above)
-    return True
-
-
-@njit(cache=True, inline="always")
-def fast_cells(p, centres, n, x, y, memo, lo, inv_w, n_div, p_bound, p_below, p_above,
-               coord):
-    """The lattice cells of the observation at (x, y) with the heading of the last ``move``
-    (memo row 16): each bait's distance cell from u0 and its angle cell from the
-    pseudo-angle of (centre - position) turned by minus the heading (vqe.kernels.polar), into
-    coord. False (coord partly written) when a value is too near a cell boundary or the
-    agent is on a bait's centre: the caller then computes the observation."""
-    cos_h, sin_h = memo[16, 1], memo[16, 2]
-    inv_norm = 1.0 / p.norm
-    p_scale = POLAR_BINS / 4.0
-    for k in range(n):
-        dx = centres[k, 0] - x
-        dy = centres[k, 1] - y
-        u0 = (math.sqrt(dx * dx + dy * dy) * inv_norm - lo[2 * k]) * inv_w[2 * k]
-        pa = pseudo_angle(dx * cos_h + dy * sin_h, dy * cos_h - dx * sin_h)
-        edge = math.floor(u0 + 0.5)
-        if not (pa >= -2.0  # not NaN (the agent on the bait's centre)
-                and (abs(u0 - edge) > U_MARGIN or edge < 1.0 or edge > n_div - 1)):
-            return False
-        b = min(np.uint64((pa + 2.0) * p_scale), np.uint64(POLAR_BINS - 1))
-        gap = pa - p_bound[b]
-        if not abs(gap) >= P_MARGIN:
-            return False
-        coord[2 * k] = min(max(int(math.floor(u0)), 0), n_div - 1)
-        coord[2 * k + 1] = p_above[b] if gap >= 0.0 else p_below[b]
-    return True

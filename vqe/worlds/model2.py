@@ -7,12 +7,13 @@ the reward area is the closed disc of radius ``reward_radius`` at the origin; th
 is (x, y).
 
 World interface (every thesis world module has it; docs/design.md, "Worlds"): ``NAME``,
-``OBS_DIM`` (0: from the geometry), ``Params`` (the world's constants, a NamedTuple numba takes
-by value), ``world_parameters(env)``, ``geometry(env, rng)``, ``n_actions(env)``,
+``WORLD``, ``OBS_DIM`` (0: from the geometry), ``Params`` (the world's constants, a NamedTuple
+numba takes by value), ``world_parameters(env)``, ``geometry(env, rng)``, ``n_actions(env)``,
 ``obs_bounds(p, geo)``; compiled and inlined into the loop, on scalars (x, y, heading) and the
-world's small arrays: ``obs_dim``, ``n_areas``, ``areas``, ``advance``, ``inside``, ``reset``, ``move``,
-``outcome``, ``reward``, ``terminated``, ``observe``, and the lattice shortcut ``FAST_CELLS``
-(none here). The twin (``vqe.worlds.dynamics``) reads the same ``Params``.
+world's small arrays: ``obs_dim``, ``n_areas``, ``areas``, ``advance``, ``inside``,
+``reset``, ``move``, ``outcome``, ``reward``, ``terminated``, ``observe``; ``FAST_CELLS``,
+whether the loop's polar shortcut to lattice cells applies (not here). The twin
+(``vqe.worlds.dynamics``) reads the same ``Params``.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from vqe.worlds.events import EVENT_NONE, EVENT_REWARD, EVENT_WALL
 NAME = "bugpos"  # the loops' names (vqe.kernels.turns.loop_name)
 WORLD = 0  # vqe.worlds.spec.BUGPOS
 OBS_DIM = 2  # (x, y)
-FAST_CELLS = False  # no shortcut from the position to lattice cells
+FAST_CELLS = False  # the observation is not polar: no shortcut to lattice cells
 
 
 class Params(NamedTuple):
@@ -158,16 +159,3 @@ def observe(p, centres, n, x, y, h, obs):
     """obs = (x, y)."""
     obs[0] = x
     obs[1] = y
-
-
-@njit(cache=True, inline="always")
-def fast_cells_setup(lo, inv_w, n_div, n, p_bound, p_below, p_above):
-    """No lattice shortcut."""
-    return False
-
-
-@njit(cache=True, inline="always")
-def fast_cells(p, centres, n, x, y, memo, lo, inv_w, n_div, p_bound, p_below, p_above,
-               coord):
-    """No lattice shortcut: never clear."""
-    return False

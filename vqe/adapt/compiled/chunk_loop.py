@@ -107,10 +107,11 @@ def _compile_drive(world: int):
     return njit(cache=True)(drive)
 
 
-_DRIVE_DOC = """The chunk loop of an adaptive trial: chunks of ``store.adapt.chunk`` turns back to back,
-    each the turn kernel (the world's VQE-set loop, ``vqe.kernels.turns``, with a trace) followed by what the
-    controllers do with a chunk that cannot change the site set -- the STV pipe (extraction,
-    acceptance, Model II's block votes), the integration method's greedy tracker
+_DRIVE_DOC = """The chunk loop of an adaptive trial: chunks of ``store.adapt.chunk`` turns
+    back to back, each the turn kernel (the world's VQE-set loop, ``vqe.kernels.turns``, with a
+    trace) followed by what the controllers do with a chunk that cannot change the site set --
+    the STV pipe (extraction, acceptance, Model II's block votes), the integration method's
+    greedy tracker
     (``GreedyTracker.update``) and its round clock -- until the first chunk end at which a
     controller has something to decide:
 
