@@ -193,7 +193,8 @@ def test_default_grid_of_a_fixed_set_equals_the_step_by_step_build():
         origin = rng.integers(0, 3, len(sites)).astype(np.int8)
         fast = sites_store(sites, 4, lo, hi, 0.5, max_buckets=cap, origin=origin)
         slow = sites_store(sites, 4, lo, hi, 0.5, cell=cell, max_buckets=cap, origin=origin)
-        for f in fast._fields[1:]:
+        assert fast.params == slow.params
+        for f in fast._fields[1:-1]:  # the arrays (then params, a record)
             a, b = getattr(fast, f), getattr(slow, f)
             assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), f
     assert spaced_grid(cases[-1][0], -np.ones(2), np.ones(2), 16) is None

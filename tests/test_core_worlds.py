@@ -111,7 +111,7 @@ def test_baits_are_inside_the_arena_and_do_not_overlap():
 def test_the_kernels_heading_wrap_equals_pythons_float_modulo():
     from numba import njit
 
-    from vqe.kernels.turns import mod360
+    from vqe.worlds.baitview import mod360
 
     wrap = njit(lambda v: mod360(v))
     edges = [0.0, -0.0, 360.0, -360.0, 720.0, -720.0, 359.99999999999994, -1e-300, 1e-300,

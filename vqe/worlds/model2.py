@@ -26,6 +26,7 @@ from numba import njit
 
 from vqe.config import EnvConfig
 from vqe.kernels.rng import step as draw
+from vqe.worlds import events
 from vqe.worlds.events import EVENT_NONE, EVENT_REWARD, EVENT_WALL
 
 NAME = "bugpos"  # the loops' names (vqe.kernels.turns.loop_name)
@@ -121,10 +122,10 @@ def reset(p, centres, n, h, s0, s1, s2, s3):
 
 
 @njit(cache=True, inline="always")
-def move(p, geo, memo, x, y, h, a, s0, s1, s2, s3):
+def move(p, geo, memo, x, y, h, heading, a, s0, s1, s2, s3):
     """Where action a would take the agent: ``step`` along direction a (no draw). Returns
-    (x', y', heading, s0, s1, s2, s3)."""
-    return x + p.step * geo[a, 0], y + p.step * geo[a, 1], h, s0, s1, s2, s3
+    (x', y', h, heading, s0, s1, s2, s3), h and the world's ``heading`` scratch unchanged."""
+    return x + p.step * geo[a, 0], y + p.step * geo[a, 1], h, heading, s0, s1, s2, s3
 
 
 @njit(cache=True, inline="always")
@@ -138,20 +139,9 @@ def outcome(p, centres, n, x, y, nx, ny):
     return nx, ny, EVENT_NONE
 
 
-@njit(cache=True, inline="always")
-def reward(p, event):
-    """The reward of a move's event."""
-    if event == EVENT_WALL:
-        return p.wall_reward
-    if event == EVENT_REWARD:
-        return p.goal_reward
-    return 0.0
-
-
-@njit(cache=True, inline="always")
-def terminated(p, event):
-    """Entering the disc ends the task (no bootstrap) with ``terminal``."""
-    return p.terminal and event == EVENT_REWARD
+# the reward of a move's event, and whether it ends the task: the thesis worlds' rules
+reward = events.reward
+terminated = events.terminated
 
 
 @njit(cache=True, inline="always")
