@@ -219,8 +219,7 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         coord = np.empty(dim, dtype=np.int64)
         weights = np.empty(n_actions)
         centres = np.empty_like(geo)
-        memo = np.full((16, 3), np.nan)  # the world's scratch (Model I: headings' cos, sin)
-        heading = (np.nan, 1.0, 0.0)  # the world's scalar scratch (Model I: the last one's)
+        memo = np.full((16 + 1, 3), np.nan)  # the world's scratch (Model I: heading memo)
         # reward areas (the bait world: the baits): a constant in a fixed_dim loop
         n_areas = W.n_areas(geo, fixed_dim)
         mask = np.uint64(table.shape[0] - 1)
@@ -294,8 +293,8 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         a = _select_weighted(policy, q, row, u, temperature, weights)
 
                     # ---- move (the world: docs/model.md §3), reward, the areas' next place
-                    nx, ny, ph, heading, s0, s1, s2, s3 = W.move(
-                        world, geo, memo, px, py, ph, heading, a, s0, s1, s2, s3)
+                    nx, ny, ph, s0, s1, s2, s3 = W.move(world, geo, memo, px, py, ph, a,
+                                                        s0, s1, s2, s3)
                     px, py, event = W.outcome(world, centres, n_areas, px, py, nx, ny)
                     reward = W.reward(world, event)
                     if event == EVENT_WALL:
@@ -306,13 +305,13 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                     moved = True
 
             # ---- the polar shortcut (vqe.kernels.polar): each bait's cells from u0 and from the
-            # pseudo-angle of d turned by minus the heading (the world's move returns the
-            # heading's cos and sin in ``heading``), when clear of every boundary. (Written
+            # pseudo-angle of d turned by minus the heading (memo row 16: the world's move
+            # keeps the heading's cos and sin there), when clear of every boundary. (Written
             # out here: as an inlined function it slowed every turn of these loops 3-4 x, run
             # or not.)
             clear = polar and moved
             if clear:
-                cos_h, sin_h = heading[1], heading[2]
+                cos_h, sin_h = memo[16, 1], memo[16, 2]
                 for k in range(n_areas):
                     dx = centres[k, 0] - px
                     dy = centres[k, 1] - py

@@ -12,7 +12,7 @@ sqrt 2) and (angle to the bait - heading + 180) / 360, the angle wrapped to [-18
 
 World interface: as ``vqe.worlds.model2`` (docs/design.md, "Worlds"). ``FAST_CELLS``: the
 observation is polar (distance and angle per bait, ``norm`` the distance scale, the heading's
-cos and sin in the ``heading`` tuple ``move`` returns), so on a lattice store whose angle dimensions
+cos and sin in row 16 of the ``move`` memo), so on a lattice store whose angle dimensions
 share one geometry the loop finds the cells of an untraced observation without atan2
 (vqe.kernels.polar).
 """
@@ -35,7 +35,7 @@ WORLD = 1  # vqe.worlds.spec.BAITVIEW
 OBS_DIM = 0  # 2 per bait: from the geometry
 FAST_CELLS = True  # the loop's polar shortcut applies (vqe.kernels.polar)
 N_ACTIONS = 3  # ahead, turn right, turn left
-MEMO_ROWS = 16  # the heading memo: 16 sectors of 30 degrees
+MEMO_ROWS = 17  # the heading memo: 16 sectors of 30 degrees, then the current heading
 _DEG = math.pi / 180.0
 
 
@@ -178,13 +178,12 @@ def reset(p, centres, n, h, s0, s1, s2, s3):
 
 
 @njit(cache=True, inline="always")
-def move(p, geo, memo, x, y, h, heading, a, s0, s1, s2, s3):
+def move(p, geo, memo, x, y, h, a, s0, s1, s2, s3):
     """Turn (actions 1 and 2), then where a step ahead would take the agent (random steps: 1
-    draw). ``heading``: (h0, cos h0, sin h0) of the last move (NaN at first), returned
-    updated, so that a straight move computes no cosine; ``memo`` (MEMO_ROWS, 3), NaN at
-    first: (heading, cos, sin) by 30-degree sector (turns of +-turn_angle revisit the same
-    headings; a hit needs the identical value, so the numbers are those of computing them
-    every turn). Returns (x', y', h, heading, s0, s1, s2, s3)."""
+    draw). ``memo`` (MEMO_ROWS, 3), NaN at first: (heading, cos, sin) by 30-degree sector,
+    then the current heading's (turns of +-turn_angle revisit the same headings; a hit needs
+    the identical value, so the numbers are those of computing them every turn). Returns
+    (x', y', heading, s0, s1, s2, s3)."""
     if a == 1:
         h = mod360(h - p.turn_angle)
     elif a == 2:
@@ -193,14 +192,16 @@ def move(p, geo, memo, x, y, h, heading, a, s0, s1, s2, s3):
     if p.random_step:
         u, s0, s1, s2, s3 = draw(s0, s1, s2, s3)
         length = p.step_min + (p.step_max - p.step_min) * u
-    if h != heading[0]:
+    if h != memo[16, 0]:
         slot = int(h * (1.0 / 30.0)) & 15
         if memo[slot, 0] == h:
-            heading = (h, memo[slot, 1], memo[slot, 2])
+            cos_h, sin_h = memo[slot, 1], memo[slot, 2]
         else:
-            heading = (h, math.cos(h * _DEG), math.sin(h * _DEG))
-            memo[slot, 0], memo[slot, 1], memo[slot, 2] = heading
-    return x + length * heading[1], y + length * heading[2], h, heading, s0, s1, s2, s3
+            cos_h = math.cos(h * _DEG)
+            sin_h = math.sin(h * _DEG)
+            memo[slot, 0], memo[slot, 1], memo[slot, 2] = h, cos_h, sin_h
+        memo[16, 0], memo[16, 1], memo[16, 2] = h, cos_h, sin_h
+    return x + length * memo[16, 1], y + length * memo[16, 2], h, s0, s1, s2, s3
 
 
 @njit(cache=True, inline="always")

@@ -122,10 +122,10 @@ def reset(p, centres, n, h, s0, s1, s2, s3):
 
 
 @njit(cache=True, inline="always")
-def move(p, geo, memo, x, y, h, heading, a, s0, s1, s2, s3):
+def move(p, geo, memo, x, y, h, a, s0, s1, s2, s3):
     """Where action a would take the agent: ``step`` along direction a (no draw). Returns
-    (x', y', h, heading, s0, s1, s2, s3), h and the world's ``heading`` scratch unchanged."""
-    return x + p.step * geo[a, 0], y + p.step * geo[a, 1], h, heading, s0, s1, s2, s3
+    (x', y', heading, s0, s1, s2, s3)."""
+    return x + p.step * geo[a, 0], y + p.step * geo[a, 1], h, s0, s1, s2, s3
 
 
 @njit(cache=True, inline="always")
