@@ -172,7 +172,7 @@ def grown_nbytes(st: StoreArrays) -> int:
 
 def _nbytes_with(st: StoreArrays, lengths: dict[str, int]) -> int:
     """Bytes of the store's arrays once those named in ``lengths`` have that many rows."""
-    total = PARAMS_NBYTES[type(st.params)]
+    total = PARAMS_NBYTES.get(type(st.params), 0)
     for name, arr in st._asdict().items():
         if isinstance(arr, np.ndarray):
             rows = lengths.get(name)
@@ -217,7 +217,7 @@ def n_states(st: StoreArrays) -> int:
 def store_nbytes(st: StoreArrays) -> int:
     """Bytes held by the store's arrays (allocated, not just used), and its parameters as the
     float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``)."""
-    return PARAMS_NBYTES[type(st.params)] + int(
+    return PARAMS_NBYTES.get(type(st.params), 0) + int(
         sum(v.nbytes for v in st if isinstance(v, np.ndarray)))
 
 
