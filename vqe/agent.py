@@ -273,7 +273,7 @@ class Agent:
             for at in range(0, len(u), 1024):
                 d2 = ((u[at: at + 1024, None, :] - sites[None]) ** 2).sum(axis=2)
                 near = d2.argmin(axis=1)
-                hit = d2[np.arange(len(near)), near] <= st.params[0]
+                hit = d2[np.arange(len(near)), near] <= st.params.radius_sq
                 out[at: at + 1024][hit] = st.q[near[hit]]
             return out
         probe = Agent.__new__(Agent)  # a copy: a Q-Block lookup would create a row

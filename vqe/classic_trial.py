@@ -28,6 +28,7 @@ from vqe.config import RunConfig
 from vqe.episodes import EPISODE_EXTRAS
 from vqe.kernels import episodic as loop
 from vqe.kernels.rng import fill_uniform
+from vqe.kernels.stores import param_vector
 from vqe.result import TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_ENV, STREAM_KERNEL, setup_rng, stream_seed, trial_seed
@@ -88,13 +89,17 @@ class ClassicRunner:
                     self.tilings)
         return int(f.nbytes + i.nbytes)
 
+    def _store_args(self) -> tuple:
+        """The store's arrays as the loop takes them (its parameters as a float vector)."""
+        return tuple(self.store._replace(params=param_vector(self.store.params)))
+
     def call(self, end: int) -> int:
         """One loop call towards episode ``end``; returns the steps it ran (it stops early
         when a growing store needs room)."""
         o = self.out
         fn = loop.kernel(self.store.kind)
         return fn(end, self.params, self.task.max_steps, self.seeds, self.lp,
-                  self.task.obs_low, self.task.obs_high, *self.store, self.rng, self.wstate,
+                  self.task.obs_low, self.task.obs_high, *self._store_args(), self.rng, self.wstate,
                   self.obs, self.u, self.ctl, self.acc, self.key, self.rows, self.nxt,
                   o["episode_return"], o["steps"], o["terminated"], o["clipped"],
                   o["rewards"], o["n_states"])

@@ -94,6 +94,18 @@ class RadiusParams(NamedTuple):
 PARAMS_NBYTES = {RowParams: 16, RadiusParams: 24}
 
 
+def param_vector(params) -> np.ndarray:
+    """A store's parameters as the float64 vector the agent's packed buffer and the episodic
+    loop read (vqe.kernels.packing, vqe.kernels.episodic): ``(radius_sq, q_init[, touch])``, 0
+    for radius_sq where the kind has none; a vector (tile coding's ``(0, q_init, tilings,
+    table_size)``, vqe.stores.tiles) as it is."""
+    if isinstance(params, RadiusParams):
+        return np.array([params.radius_sq, params.q_init, float(params.touch)])
+    if isinstance(params, RowParams):
+        return np.array([0.0, params.q_init])
+    return np.asarray(params, dtype=np.float64)
+
+
 def empty_fields(dim: int, n_actions: int) -> dict:
     """Every StoreArrays field but kind, empty, with the dtypes all kinds share."""
     i1 = np.zeros(0, dtype=np.int64)
