@@ -117,6 +117,9 @@ def unpack(f: np.ndarray, i: np.ndarray, kind_dtypes: StoreArrays) -> StoreArray
         if name == "kind":
             fields[name] = int(i[H_KIND])
             continue
+        if name == "params" and not isinstance(like, np.ndarray):
+            fields[name] = like  # a named record (vqe.kernels.stores): constants, packed as read
+            continue
         flat = fview(f, i, name) if name in F_PARTS else iview(i, name)
         shape = (-1, *like.shape[1:]) if like.ndim > 1 else (-1,)
         fields[name] = flat.reshape(shape).astype(like.dtype)
