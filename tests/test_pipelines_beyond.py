@@ -90,6 +90,7 @@ def test_peers_script_says_which_peer_it_cannot_import(tmp_path, monkeypatch):
     with pytest.raises(SystemExit) as code:
         runpy.run_path(str(ROOT / "benchmarks" / "peers" / "run.py"), run_name="__main__")
     assert code.value.code == 0
+    assert "torch" not in sys.modules or hasattr(sys.modules["torch"], "Tensor")  # no stand-in
     data = json.loads(out.read_text())
     mushroom, plain = data["peers"]["mushroom_qlearning"], data["peers"]["plain_gymnasium"]
     assert mushroom["available"] is False and "mushroom_rl" in mushroom["reason"]

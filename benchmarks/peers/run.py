@@ -58,7 +58,11 @@ def import_mushroom() -> tuple[types.SimpleNamespace, str]:
         how = f"torch {torch.__version__} installed"
     except ImportError:
         sys.modules["torch"] = types.ModuleType("torch")
-        import mushroom_rl
+        try:
+            import mushroom_rl
+        except ImportError:  # no mushroom here: leave no stand-in behind (scipy, pandas and
+            del sys.modules["torch"]  # others test ``"torch" in sys.modules``)
+            raise
 
         root = Path(mushroom_rl.__file__).parent
         for name in ("algorithms", "algorithms.value", "algorithms.value.td", "policy",
