@@ -58,8 +58,9 @@ def pack(st: StoreArrays, learner, low, high, rng: np.ndarray, tilings: int = 0,
     dim = st.lo.shape[0]
     n_actions = st.q.shape[1]
     keyw = st.keys.shape[1]
+    params = param_vector(st.params)
     parts_f = {"q": st.q, "sites": st.sites, "lo": st.lo, "inv_w": st.inv_w, "glo": st.glo,
-               "gh": st.gh, "ginv": st.ginv, "params": param_vector(st.params),
+               "gh": st.gh, "ginv": st.ginv, "params": params,
                "learner": np.asarray(learner, np.float64), "low": np.asarray(low, np.float64),
                "high": np.asarray(high, np.float64), "u": np.zeros(dim),
                "qv": np.zeros(n_actions)}
@@ -74,7 +75,7 @@ def pack(st: StoreArrays, learner, low, high, rng: np.ndarray, tilings: int = 0,
     i[[H_KIND, H_DIM, H_ACT, H_ROWS, H_KEYW, H_SLOTS, H_NCAND, H_NCSTART, H_NFILL, H_NPARAMS,
        H_TILINGS]] = (st.kind, dim, n_actions, st.q.shape[0], keyw, st.table.shape[0],
                       st.cand.shape[0], st.cstart.shape[0], st.fill.shape[0],
-                      param_vector(st.params).shape[0], tilings)
+                      params.shape[0], tilings)
     at = 0
     for name in F_PARTS:
         i[FO[name]] = at
