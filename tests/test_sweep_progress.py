@@ -95,3 +95,18 @@ def test_a_sweep_off_a_terminal_prints_progress_lines(tmp_path, monkeypatch, cap
     assert len(lines) >= 3, lines
     assert {m["desc"] for m in lines} == {"tiny"} and {m["total"] for m in lines} == {"2"}
     assert [int(m["trials"]) for m in lines] == sorted(int(m["trials"]) for m in lines)
+
+
+def test_an_episodic_trial_counts_the_steps_its_episodes_ran():
+    """The rate counts real steps on a task (episodes end early), the budget elsewhere."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from vqe.sweep.driver import steps_run
+
+    point = SimpleNamespace(turns=3 * 1)  # budget: 3 episodes x turns 1 (not read by a task)
+    task = SimpleNamespace(extra={"steps": np.array([200, 87, 113], np.int64)})
+    assert steps_run(point, task) == 400
+    thesis = SimpleNamespace(extra={"merged": np.zeros(3)})
+    assert steps_run(SimpleNamespace(turns=3 * 10**5), thesis) == 3 * 10**5

@@ -87,7 +87,7 @@ class SweepSummary:
     refusals: list[Failure] = field(default_factory=list)  # the first few, for the summary
     failures: list[Failure] = field(default_factory=list)
     corrupt: list[str] = field(default_factory=list)  # point files moved aside and recomputed
-    turns: int = 0  # turns computed by this run's ok trials
+    turns: int = 0  # turns (an episodic task's steps) computed by this run's ok trials
     compute_seconds: float = 0.0  # sum over trials of the trial call's wall time
     cpu_seconds: float = 0.0  # sum over trials of the worker's CPU time during the call
     wall_seconds: float = 0.0
@@ -170,6 +170,14 @@ def _check_result(outcome: Outcome, point: Point, trial: int) -> Outcome:
     if problem:
         return Outcome(STATUS_FAILED, None, f"bad TrialResult: {problem}", outcome.seconds)
     return outcome
+
+
+def steps_run(point: Point, result) -> int:
+    """Turns a finished trial computed: an episodic task's real steps (its ``steps`` extra:
+    episodes end at termination or the time limit, docs/model.md §13), else the budget's
+    episodes x turns."""
+    steps = result.extra.get("steps")
+    return point.turns if steps is None else int(np.sum(steps))
 
 
 def _done(paths: RecordPaths, point: Point, table: pa.Table | None) -> set[int]:
@@ -343,8 +351,9 @@ def run_sweep(
             rows = trial_table(**common, seed=r.seed, status=STATUS_OK,
                                episodes=r.episodes, extra=r.extra)
             summary.ok += 1
-            summary.turns += p.turns
-            bar.trial_done(p.turns)
+            done = steps_run(p, r)
+            summary.turns += done
+            bar.trial_done(done)
         else:
             rows = trial_table(**common, seed=seed, status=outcome.status,
                                message=outcome.message)

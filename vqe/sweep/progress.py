@@ -10,7 +10,8 @@ shorter than that prints only its summary)::
 
 (one line, wrapped here). The time left is the rate of points finished in this run (points per
 second since it started) applied to the points still to do; turns per second counts the turns
-of the trials this run computed (all workers together).
+of the trials this run computed (all workers together; on an episodic task, the steps its
+episodes really ran, vqe.sweep.driver.steps_run).
 """
 
 from __future__ import annotations
