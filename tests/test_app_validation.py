@@ -48,6 +48,8 @@ CASES = [
     (["store.adapt.stv_point=top"], "store.adapt.stv_point='top' is out of range: allowed mid"),
     (["store.adapt.next_filter=some"], "store.adapt.next_filter='some' is out of range"),
     (["store.adapt.chunk=0"], "store.adapt.chunk=0 is out of range: allowed >= 1"),
+    (["env=cartpole", "store=addition", "store.adapt.vote=best"],
+     "store.adapt.vote='best' is out of range: allowed mean | terminated | all"),
     (["store.adapt.merge_min_added=100"],
      "store.adapt.merge_min_added=100 is out of range: allowed >= store.adapt.merge_target"),
     (["+store.adapt.ratio_by_actions.4=-0.5"],

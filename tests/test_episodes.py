@@ -232,9 +232,7 @@ def test_composition_refuses_a_task_that_cannot_run(over, message):
 
 
 def test_stores_and_policies_that_do_not_run_on_tasks_are_refused():
-    for store in ("addition", "integration"):
-        with pytest.raises(ConfigError, match=f"store={store}: not available on the episodic"):
-            validate(RunConfig(env=EnvConfig(name="cartpole"), store=StoreConfig(name=store)))
+    # (the adaptive stores run on tasks: tests/test_adapt_tasks.py)
     with pytest.raises(ConfigError, match="learner.policy"):
         validate(RunConfig(env=EnvConfig(name="acrobot"),
                            learner=LearnerConfig(policy="softmax")))

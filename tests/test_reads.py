@@ -267,3 +267,28 @@ def test_every_key_a_task_trial_reads_is_declared(task, store, env):
                 "store.angle" if store != "vqe" else "store.radius"} & declared
     assert ("env.id" in declared) == (task == "gym")
     assert ("env.n_actions" in declared) == (task == "pendulum")
+
+
+ADAPT_TASK_CASES = [("addition", {"grouping": "blocks", "blocks": 4}),
+                    ("addition", {"grouping": "lbg", "vote": "terminated"}),
+                    ("integration", {"vote": "all", "merge_min_added": 6, "merge_target": 3,
+                                     "merge_every": 50, "merge_stable_turns": 0})]
+
+
+@pytest.mark.parametrize(("store", "adapt"), ADAPT_TASK_CASES,
+                         ids=[f"{s}-{a.get('grouping', a.get('vote'))}"
+                              for s, a in ADAPT_TASK_CASES])
+def test_every_key_an_adaptive_task_trial_reads_is_declared(store, adapt):
+    """The adaptive stores on a task (vqe.adapt.episodic), with trials that group and merge:
+    the traced reads are declared; store.adapt.chunk (thesis worlds only) is not."""
+    cfg = RunConfig(env=C.EnvConfig(name="cartpole", max_steps=40),
+                    store=C.StoreConfig(name=store, adapt=C.AdaptConfig(
+                        temp_n=3, stv_batch=20, target=6, first_scope="path", **adapt)),
+                    budget=C.BudgetConfig(episodes=40, turns=10))
+    declared = read_keys(cfg)
+    with Tracer() as t:
+        result = run_trial(cfg, 0)
+    assert result.extra["added"].sum() > 2
+    assert {"store.adapt.stv_batch", "store.adapt.vote", "store.adapt.temp_max"} <= t.reads
+    assert t.reads <= declared, sorted(t.reads - declared)
+    assert "store.adapt.chunk" not in declared

@@ -27,7 +27,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from vqe.config import LearnerConfig, RunConfig, StoreConfig
+from vqe.config import ADAPTIVE_STORES, AdaptConfig, LearnerConfig, RunConfig, StoreConfig
 from vqe.kernels.agent_step import (
     DONE,
     MODE_BEGIN,
@@ -37,7 +37,15 @@ from vqe.kernels.agent_step import (
     NEED_ROOM,
     agent_step,
 )
-from vqe.kernels.packing import AGENT_ACTION, AGENT_CLIPPED, iview, pack, rng_state, unpack
+from vqe.kernels.packing import (
+    AGENT_ACTION,
+    AGENT_CLIPPED,
+    fview,
+    iview,
+    pack,
+    rng_state,
+    unpack,
+)
 from vqe.kernels.rng import fill_uniform
 from vqe.kernels.stores import KIND_RADIUS
 from vqe.result import Snapshot, TrialResult
@@ -56,6 +64,16 @@ def build_task_store(cfg: RunConfig, dim: int, n_actions: int, setup: np.random.
     if s.name == "tiles":
         return tiles_store(s.n, s.tilings, s.table_size, dim, n_actions, cfg.learner.q_init)
     unit = SimpleNamespace(obs_low=np.zeros(dim), obs_high=np.ones(dim), n_actions=n_actions)
+    if s.name in ADAPTIVE_STORES:  # the temporary lattice (vqe.adapt.episodic.task_temp_n)
+        from vqe.adapt.episodic import task_temp_n
+        from vqe.result import ORIGIN_TEMPORARY
+        from vqe.stores import sites_store
+        from vqe.stores.arrangements import lattice_sites
+
+        n = task_temp_n(s.adapt.temp_n, s.adapt.temp_max, dim)
+        return sites_store(lattice_sites(n, unit.obs_low, unit.obs_high), n_actions,
+                           unit.obs_low, unit.obs_high, cfg.learner.q_init,
+                           origin=ORIGIN_TEMPORARY)
     return build_store(cfg, unit, setup)
 
 
@@ -110,6 +128,8 @@ class Agent:
         low, high = space_box(observation_space, obs_low, obs_high)
         if store == "tiles" and "n" not in store_settings:
             store_settings["n"] = 8  # conf/store/tiles.yaml's: 8 tiles a dimension
+        if isinstance(store_settings.get("adapt"), dict):  # store="addition", adapt={...}
+            store_settings["adapt"] = AdaptConfig(**store_settings["adapt"])
         cfg = RunConfig(store=_config(store, StoreConfig, **store_settings),
                         learner=_config(learner, LearnerConfig))
         from vqe.validation import validate_task_settings
@@ -142,6 +162,9 @@ class Agent:
                                 self._tilings)
         self._agent = iview(self._i, "agent")
         self._last_obs = None
+        if cfg.store.name in ADAPTIVE_STORES:  # addition | integration: vqe.adapt.episodic
+            self.__class__ = AdaptiveAgent
+            self._start_adaptation(st)
 
     # ---- the fast path (vqe.episodes.run_episode drives it)
     @property
@@ -328,6 +351,93 @@ class Agent:
         return ax.figure
 
 
+class AdaptiveAgent(Agent):
+    """The agent of ``store=addition | integration`` (an :class:`Agent` whose store is a VQE
+    set that the addition and integration methods change between episodes; docs/model.md
+    §6.11, vqe.adapt.episodic). ``begin`` and ``step`` record each step's unit-box
+    observation, the observation after it, the action and the row; at an episode's end the
+    controller reads them and a new site set, if any, is swapped in before the next episode
+    (kept rows keep their Q values and visits, new rows get Q values from the agent's kernel
+    stream). Learn with ``learn`` (or ``begin`` / ``step``): ``act`` / ``update`` drive no
+    episodes and are refused."""
+
+    def _start_adaptation(self, st) -> None:
+        from vqe.adapt.episodic import TaskAdaptation
+
+        q_init, n_actions = self.cfg.learner.q_init, self.n_actions
+
+        def fresh_q(k: int) -> np.ndarray:
+            q = np.zeros((k, n_actions))
+            fill_uniform(iview(self._i, "rng").view(np.uint64), q, q_init)
+            return q
+
+        count = int(st.count[0])
+        self.adaptation = TaskAdaptation(self.cfg, self.obs_low.shape[0], n_actions,
+                                         st.q[:count].copy(), self.seed, fresh_q)
+        self._views()
+        self._trace: list[tuple] = []
+
+    def _views(self) -> None:
+        self._u = fview(self._f, self._i, "u")
+        self._rows = iview(self._i, "rows")
+
+    def begin(self, obs) -> int:
+        a = Agent.begin(self, obs)
+        self._trace = []
+        self._at = (self._u.copy(), a, int(self._rows[0]))
+        self._return = 0.0
+        return a
+
+    def step(self, obs, reward: float, terminated: bool, truncated: bool) -> int:
+        a = Agent.step(self, obs, reward, terminated, truncated)
+        u = self._u.copy()
+        self._trace.append((*self._at, u))
+        self._return += float(reward)
+        if terminated or truncated:
+            self._end_episode(bool(terminated))
+        else:
+            self._at = (u, a, int(self._rows[0]))
+        return a
+
+    def act(self, obs) -> int:
+        raise NotImplementedError("store=addition | integration adapt between episodes: use "
+                                  "learn(env, episodes) (or begin / step)")
+
+    def update(self, *args, **kwargs) -> None:
+        self.act(None)
+
+    def _end_episode(self, terminated: bool) -> None:
+        from vqe.stores import sites_store
+
+        tr = self._trace
+        dim, n_actions = self.obs_low.shape[0], self.n_actions
+        obs = np.array([x[0] for x in tr]).reshape(-1, dim)
+        nobs = np.array([x[3] for x in tr]).reshape(-1, dim)
+        act = np.array([x[1] for x in tr], np.int64)
+        row = np.array([x[2] for x in tr], np.int64)
+        c = self.n_states
+        cap = int(self._template.q.shape[0])
+        q = fview(self._f, self._i, "q").reshape(cap, n_actions)[:c]
+        sites = fview(self._f, self._i, "sites").reshape(cap, dim)[:c]
+        origin = iview(self._i, "origin")[:c].astype(np.int8)
+        stage = iview(self._i, "stage")[:c].astype(np.int16)
+        new = self.adaptation.end_episode(obs, nobs, act, row, self._return, terminated,
+                                          sites, q, origin, stage)
+        self._trace = []
+        if new is None:
+            return
+        unit = np.zeros(dim), np.ones(dim)
+        st = sites_store(new.sites, n_actions, *unit, self.cfg.learner.q_init,
+                         origin=new.origin, stage=new.stage)
+        st.q[:] = new.q
+        st.visits[:] = new.carry(iview(self._i, "visits")[:c].copy())
+        self._template = st
+        self._f, self._i = pack(st, self._learner, self.obs_low, self.obs_high,
+                                rng_state(self._i), 0, agent=self._agent.copy())
+        self._agent = iview(self._i, "agent")
+        self._views()
+
+
 def run_task_trial(cfg: RunConfig, trial: int, env=None) -> TrialResult:
     """One trial of an episodic task (vqe.episodes): the env made from the task's id (or the
     given one), ``budget.episodes`` episodes, per-episode records with the extras
@@ -349,8 +459,10 @@ def run_task_trial(cfg: RunConfig, trial: int, env=None) -> TrialResult:
     finally:
         if made:
             env.close()
+    if isinstance(agent, AdaptiveAgent):
+        extra.update(agent.adaptation.extra())
     return TrialResult(trial=trial, seed=seed, episodes=cols, snapshot=agent.snapshot(),
                        extra=extra)
 
 
-__all__ = ["DONE", "Agent", "build_task_store", "run_task_trial", "space_box"]
+__all__ = ["DONE", "AdaptiveAgent", "Agent", "build_task_store", "run_task_trial", "space_box"]

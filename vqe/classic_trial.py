@@ -1,6 +1,7 @@
 """``run_classic_trial``: a trial on a compiled classic-control task, whole in compiled code.
 
-``env=mountaincar|cartpole|acrobot|pendulum`` run here (``vqe.trial.run_trial`` sends them),
+``env=mountaincar|cartpole|acrobot|pendulum`` run here (``vqe.trial.run_trial`` sends them, but
+for the adaptive stores, which run on the generic path: vqe.adapt.episodic),
 through the compiled episodic loop ``vqe.kernels.episodic``: the world (``vqe.worlds.classic``)
 and the agent in one compiled call for all of a trial's episodes. The result is the one
 ``vqe.agent.run_task_trial`` gives on the same task (the generic path: a Python loop around
@@ -24,7 +25,7 @@ import time
 
 import numpy as np
 
-from vqe.config import RunConfig
+from vqe.config import ADAPTIVE_STORES, RunConfig
 from vqe.episodes import EPISODE_EXTRAS
 from vqe.kernels import episodic as loop
 from vqe.kernels.rng import fill_uniform
@@ -46,6 +47,9 @@ class ClassicRunner:
         from vqe.worlds.classic import WORLDS
 
         self.cfg = validate(cfg)
+        if cfg.store.name in ADAPTIVE_STORES:
+            raise ValueError(f"store={cfg.store.name}: the compiled episodic loop runs fixed "
+                             "stores; vqe.agent.run_task_trial runs the adaptive ones")
         self.task = task = task_of(cfg.env)
         self.world = WORLDS[cfg.env.name]
         self.params = self.world.params(**dict(task.kwargs))

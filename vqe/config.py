@@ -26,8 +26,9 @@ ENVS = (*WORLDS, *TASKS)
 STORES = ("lattice", "qblock", "vqe", "radius", "addition", "integration")
 TASK_ONLY_STORES = ("tiles",)  # tile coding (vqe.stores.tiles): on the episodic tasks only
 ALL_STORES = (*STORES, *TASK_ONLY_STORES)
-TASK_STORES = ("lattice", "qblock", "vqe", "radius", "tiles")  # the stores a task runs
-ADAPTIVE_STORES = ("addition", "integration")  # the stores vqe.adapt grows and merges
+TASK_STORES = ("lattice", "qblock", "vqe", "radius", "tiles")  # the fixed stores a task runs
+ADAPTIVE_STORES = ("addition", "integration")  # the stores vqe.adapt grows and merges (tasks
+# run them too: vqe.adapt.episodic)
 POLICIES = ("egreedy", "softmax", "roulette")
 ARRANGEMENTS = ("lattice", "random")
 # store.adapt: STVs kept (vqe.adapt.stv), an STV's representative point (vqe.adapt.blocks),
@@ -35,6 +36,10 @@ ARRANGEMENTS = ("lattice", "random")
 STV_SCOPES = ("final", "path")
 STV_POINTS = ("mid", "start", "end")
 NEXT_FILTERS = ("reference", "none")
+# store.adapt on the episodic tasks (vqe.adapt.episodic): the addition method's grouping (auto:
+# the thesis's per world, LBG on a task) and which episodes' STVs count
+ADAPT_GROUPINGS = ("auto", "blocks", "lbg")
+ADAPT_VOTES = ("mean", "terminated", "all")
 BACKENDS = ("loky", "dask", "serial")  # launcher.backend (vqe.sweep.backends)
 
 
@@ -102,6 +107,14 @@ class AdaptConfig:
     lbg_spread: float = 0.04  # LBG: split while the worst group's RMS radius exceeds this
     chunk: int = 1000  # turns per kernel chunk between controller calls
     probe: int = 4096  # sampled points of the over-integration measure (fixed seed)
+    # The episodic tasks only (vqe.adapt.episodic, docs/interpretations.md "Episodic tasks"):
+    grouping: str = "auto"  # auto (Model II: blocks, Model I / bait world: lbg; tasks: lbg) |
+    # blocks | lbg (tasks only)
+    vote: str = "mean"  # an episode's STVs count: mean (its return >= the mean return of the
+    # last vote_window episodes, itself included) | terminated | all
+    vote_window: int = 10  # episodes of the vote's mean, >= 1
+    temp_max: int = 1000  # a task's temporary lattice: temp_n per dimension, lowered to at
+    # most temp_max points in all (>= 1)
 
 
 @dataclass

@@ -86,11 +86,33 @@ TASK_LEARNER = ("learner.alpha", "learner.gamma", "learner.policy", "learner.q_i
                 "learner.epsilon")  # epsilon-greedy only
 
 
+# The adaptive stores on a task (vqe.adapt.episodic): adaptation between episodes, so no
+# store.adapt.chunk; the temporary lattice's cap, the grouping and the episodes' vote.
+TASK_ADAPT = tuple(f"store.adapt.{k}" for k in (
+    "temp_n", "temp_max", "stv_batch", "ratio", "ratio_by_actions", "first_scope",
+    "next_scope", "stv_point", "next_filter", "grouping", "vote"))
+TASK_STORE_BY_KIND = {
+    "addition": (*TASK_ADAPT, "store.adapt.target"),
+    "integration": (*TASK_ADAPT, *(f"store.adapt.{k}" for k in (
+        "merge_target", "merge_min_added", "merge_stable_turns", "merge_every", "probe"))),
+}
+# by store.adapt.grouping on a task (auto is LBG: vqe.adapt.episodic.task_grouping)
+TASK_ADAPT_BY_GROUPING = {"blocks": ADAPT_BY_WORLD["model2"],
+                          "lbg": ADAPT_BY_WORLD["model1"], "auto": ADAPT_BY_WORLD["model1"]}
+
+
 def task_reads(cfg: RunConfig) -> frozenset[str]:
     """The keys an episodic task's trial (``vqe.agent.run_task_trial``) reads."""
     kind = cfg.store.name
-    return frozenset((*RECORD_KEYS, *TASK_ENV_COMMON, *TASK_ENV_BY_NAME.get(cfg.env.name, ()),
-                      *TASK_LEARNER, *STORE_COMMON, *STORE_BY_KIND.get(kind, ())))
+    keys = [*RECORD_KEYS, *TASK_ENV_COMMON, *TASK_ENV_BY_NAME.get(cfg.env.name, ()),
+            *TASK_LEARNER, *STORE_COMMON,
+            *TASK_STORE_BY_KIND.get(kind, STORE_BY_KIND.get(kind, ()))]
+    if kind in ADAPTIVE_STORES:
+        a = cfg.store.adapt
+        keys += TASK_ADAPT_BY_GROUPING.get(a.grouping, ())
+        if a.vote == "mean":
+            keys.append("store.adapt.vote_window")
+    return frozenset(keys)
 
 
 def trial_reads(cfg: RunConfig) -> frozenset[str]:
@@ -173,6 +195,10 @@ def readers(key: str) -> str:
     """Which configuration reads ``key`` (for a refusal message), e.g. ``store=vqe``."""
     stores = _choices(STORE_BY_KIND, key)
     worlds = _choices(ENV_BY_WORLD, key) + _choices(TASK_ENV_BY_NAME, key)
+    on_tasks = _choices(TASK_STORE_BY_KIND, key)
+    if (on_tasks and not stores) or key == "store.adapt.vote_window":
+        return (f"store={'|'.join(ADAPTIVE_STORES)} on the episodic tasks (env="
+                f"{'|'.join(TASKS)})")
     if stores:
         return "store=" + "|".join(stores)
     if worlds:

@@ -41,6 +41,8 @@ from typing import Any
 from urllib.parse import urlsplit
 
 from vqe.config import (
+    ADAPT_GROUPINGS,
+    ADAPT_VOTES,
     ADAPTIVE_STORES,
     ALL_STORES,
     ARRANGEMENTS,
@@ -172,14 +174,17 @@ def _check_names(cfg: RunConfig) -> None:
     _one_of(a.next_scope, "store.adapt.next_scope", STV_SCOPES)
     _one_of(a.stv_point, "store.adapt.stv_point", STV_POINTS)
     _one_of(a.next_filter, "store.adapt.next_filter", NEXT_FILTERS)
+    _one_of(a.grouping, "store.adapt.grouping", ADAPT_GROUPINGS)
+    _one_of(a.vote, "store.adapt.vote", ADAPT_VOTES)
 
 
 def _check_task_store(cfg: RunConfig) -> None:
     """The store and the policy of an episodic task (vqe.episodes)."""
     s = cfg.store
-    if s.name not in TASK_STORES:
+    if s.name not in (*TASK_STORES, *ADAPTIVE_STORES):
         raise ConfigError(f"store={s.name}: not available on the episodic tasks (env="
-                          f"{cfg.env.name}): allowed {' | '.join(TASK_STORES)} "
+                          f"{cfg.env.name}): allowed "
+                          f"{' | '.join((*TASK_STORES, *ADAPTIVE_STORES))} "
                           "(docs/interpretations.md, \"Episodic tasks\")")
     _check(cfg.learner.policy == "egreedy", "learner.policy",
            f"egreedy on the episodic tasks (env={cfg.env.name})", cfg.learner.policy)
@@ -206,10 +211,19 @@ def validate_task_settings(cfg: RunConfig, dim: int, n_actions: int) -> RunConfi
             _check_value(key, expected, item, get(cfg))
     _one_of(cfg.store.name, "store.name", ALL_STORES)
     _one_of(cfg.store.arrangement, "store.arrangement", ARRANGEMENTS)
+    a = cfg.store.adapt
+    for value, key, allowed in ((a.first_scope, "first_scope", STV_SCOPES),
+                                (a.next_scope, "next_scope", STV_SCOPES),
+                                (a.stv_point, "stv_point", STV_POINTS),
+                                (a.next_filter, "next_filter", NEXT_FILTERS),
+                                (a.grouping, "grouping", ADAPT_GROUPINGS),
+                                (a.vote, "vote", ADAPT_VOTES)):
+        _one_of(value, f"store.adapt.{key}", allowed)
     _check_task_store(cfg)
     _check_store(cfg, dim)
+    _check_adapt(cfg, dim, n_actions, task=True)
     _check_learner(cfg)
-    _check_memory(cfg, dim, n_actions)
+    _check_memory(cfg, dim, n_actions, task=True)
     return cfg
 
 
@@ -266,8 +280,10 @@ def _check_store(cfg: RunConfig, dim: int | None = None) -> None:
            f"{dim} dimensions (a lattice is rotated in 2-D spaces only)", s.angle)
 
 
-def _check_adapt(cfg: RunConfig) -> None:
+def _check_adapt(cfg: RunConfig, dim: int | None = None, n_actions: int | None = None,
+                 task: bool | None = None) -> None:
     a = cfg.store.adapt
+    task = cfg.env.name in TASKS if task is None else task
 
     def at_least(key: str, low: int) -> None:
         value = getattr(a, key)
@@ -277,6 +293,19 @@ def _check_adapt(cfg: RunConfig) -> None:
                 "merge_every", "chunk", "probe"):
         at_least(key, 1)
     at_least("merge_stable_turns", 0)
+    at_least("vote_window", 1)
+    at_least("temp_max", 1)
+    if cfg.store.name in ADAPTIVE_STORES and not task:
+        _check(a.grouping == "auto", "store.adapt.grouping", f"auto in env={cfg.env.name} (the "
+               "thesis's grouping: block counting in Model II, LBG in Model I and the bait "
+               "world; blocks | lbg on the episodic tasks)", a.grouping)
+    if cfg.store.name in ADAPTIVE_STORES and task and a.grouping == "blocks":
+        dim = env_dim(cfg.env) if dim is None else dim
+        n_actions = env_actions(cfg.env) if n_actions is None else n_actions
+        groups = a.blocks**dim * n_actions
+        _check(groups <= INT64_MAX, "store.adapt.blocks", f"at most "
+               f"{int((INT64_MAX // n_actions) ** (1.0 / dim))} in {dim} dimensions (the block "
+               "votes' group ids, blocks^D x actions, are int64)", a.blocks)
     _check(a.merge_min_added >= a.merge_target, "store.adapt.merge_min_added",
            f">= store.adapt.merge_target ({a.merge_target})", a.merge_min_added)
     _check(0.0 < a.lbg_step <= 1.0, "store.adapt.lbg_step", "(0, 1]", a.lbg_step)
@@ -372,11 +401,12 @@ def validate_nn(nn: NNConfig) -> NNConfig:
     return nn
 
 
-def store_parts(cfg: RunConfig, dim: int | None = None,
-                n_actions: int | None = None) -> list[tuple[int, str]]:
+def store_parts(cfg: RunConfig, dim: int | None = None, n_actions: int | None = None,
+                task: bool | None = None) -> list[tuple[int, str]]:
     """(bytes, what they are, naming the key) of a store whose size follows from the
     configuration alone; [] for the Q-Table and the growing stores (they refuse at run time).
-    ``dim`` / ``n_actions``: the space's, by default the configured env's."""
+    ``dim`` / ``n_actions``: the space's, by default the configured env's; ``task``: whether
+    the store runs on an episodic task (by default: whether the configured env is one)."""
     s = cfg.store
     dim = env_dim(cfg.env) if dim is None else dim
     n_actions = env_actions(cfg.env) if n_actions is None else n_actions
@@ -393,6 +423,19 @@ def store_parts(cfg: RunConfig, dim: int | None = None,
         return []
     a = s.adapt
     limit_key = "merge_min_added" if s.name == "integration" else "target"
+    task = cfg.env.name in TASKS if task is None else task
+    if task:  # the temporary lattice, sparse votes, a trace of one episode (vqe.adapt.episodic)
+        from vqe.adapt.episodic import task_temp_n
+
+        n = task_temp_n(a.temp_n, a.temp_max, dim)
+        count = max(n**dim, getattr(a, limit_key))
+        parts = [(sites_bytes(count, dim, n_actions),
+                  f"up to {count} sites ({n} per dimension from store.adapt.temp_n={a.temp_n} "
+                  f"and store.adapt.temp_max={a.temp_max} in {dim} dimensions, "
+                  f"store.adapt.{limit_key}={getattr(a, limit_key)})")]
+        if s.name == "integration":
+            parts.append((8 * dim * a.probe, f"store.adapt.probe={a.probe} probe points"))
+        return parts
     count = max(a.temp_n**dim, getattr(a, limit_key))
     parts = [(sites_bytes(count, dim, n_actions),
               f"up to {count} sites (store.adapt.temp_n={a.temp_n} per dimension in {dim} "
@@ -425,9 +468,9 @@ def env_actions(env) -> int:
     return env.n_actions
 
 
-def _check_memory(cfg: RunConfig, dim: int | None = None,
-                  n_actions: int | None = None) -> None:
-    parts = store_parts(cfg, dim, n_actions)
+def _check_memory(cfg: RunConfig, dim: int | None = None, n_actions: int | None = None,
+                  task: bool | None = None) -> None:
+    parts = store_parts(cfg, dim, n_actions, task)
     need = sum(b for b, _ in parts)
     if need > cfg.store.memory_budget:
         most, what = max(parts)

@@ -5,6 +5,10 @@ STV votes once, for the (block, action) holding its *representative point* (``st
 the midpoint by default, see docs/interpretations.md (adaptive methods)), and adds that point to the
 group's coordinate sum so that a group's centroid is the mean of its points.
 
+On an episodic task the blocks are those of the unit box [0, 1]^D and the votes are held
+sparsely (:class:`SparseBlockVotes`: only the groups voted for exist), so that blocks^D x A
+groups cost nothing in D = 4 or 6 dimensions (docs/model.md §6.11).
+
 - First stage (:func:`first_stage`): one VQE per action at the centroid of that action's points.
 - Next stages (:class:`BlockVotes`): votes accumulate over groupings; a (block, action) group
   whose count exceeds ``stv_batch / N`` is a candidate at its centroid. Candidates are taken in
@@ -142,6 +146,85 @@ class BlockVotes:
         self.count[sel] = 0
         self.sums[sel] = 0.0
         self.crossed[sel] = -1
+
+
+class SparseBlockVotes:
+    """:class:`BlockVotes` with the votes of the occupied groups only, for any dimension
+    (the episodic tasks: 30^4 x 2 groups in CartPole, 30^6 x 3 in Acrobot).
+
+    The groups voted for get a slot, in the order of their first vote; ``count``, ``sums``
+    and ``crossed`` are per slot, ``group`` the flat group id (block, row-major, x actions +
+    action) of each slot. ``add``, ``candidates`` and ``clear`` give what BlockVotes's give
+    (the same counts, the same sums to the bit, the same candidates in the same order:
+    tests/test_adapt_tasks.py), at a cost that grows with the votes, not the groups.
+    ``blocks^D x n_actions`` must fit an int64 (vqe.validation checks it)."""
+
+    fast = False  # no compiled pass: the controller takes the candidates path
+
+    def __init__(self, low, high, blocks: int, n_actions: int, threshold: float):
+        self.low, self.high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        self.blocks, self.n_actions, self.threshold = int(blocks), int(n_actions), threshold
+        self.dim = int(self.low.shape[0])
+        self.serial = 0
+        self.clear()
+
+    def clear(self, groups: np.ndarray | None = None) -> None:
+        """Forget the votes of some groups (flat group ids, as :meth:`candidates` gives them;
+        all when None: every slot is dropped)."""
+        if groups is None:
+            self._slot: dict[int, int] = {}
+            self.group = np.zeros(0, np.int64)
+            self.count = np.zeros(0, np.int64)
+            self.sums = np.zeros((0, self.dim))
+            self.crossed = np.zeros(0, np.int64)
+            return
+        slots = [self._slot[int(g)] for g in np.asarray(groups).ravel() if int(g) in self._slot]
+        self.count[slots] = 0
+        self.sums[slots] = 0.0
+        self.crossed[slots] = -1
+
+    def group_of(self, points: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return block_index(points, self.low, self.high, self.blocks) * self.n_actions + actions
+
+    def add(self, points: np.ndarray, actions: np.ndarray) -> None:
+        """One vote per point for its (block, action) group, in the given order (as
+        ``BlockVotes.add_reference``: per batch, counts and sums by bincount over the slots)."""
+        points = np.asarray(points, np.float64).reshape(-1, self.dim)
+        g = self.group_of(points, np.asarray(actions, np.int64))
+        if g.size == 0:
+            return
+        uniq, inv = np.unique(g, return_inverse=True)
+        for u in uniq.tolist():
+            self._slot.setdefault(u, len(self._slot))
+        slot = np.asarray([self._slot[u] for u in uniq.tolist()], np.int64)[inv.ravel()]
+        n, old = len(self._slot), self.count.shape[0]
+        if n > old:  # new slots, zeroed, in the order of their first vote
+            new_ids = np.empty(n - old, np.int64)
+            for u, k in self._slot.items():
+                if k >= old:
+                    new_ids[k - old] = u
+            self.group = np.concatenate([self.group, new_ids])
+            self.count = np.concatenate([self.count, np.zeros(n - old, np.int64)])
+            self.sums = np.concatenate([self.sums, np.zeros((n - old, self.dim))])
+            self.crossed = np.concatenate([self.crossed, np.full(n - old, -1, np.int64)])
+        before = self.count.copy()
+        self.count += np.bincount(slot, minlength=n)
+        for d in range(self.dim):
+            self.sums[:, d] += np.bincount(slot, weights=points[:, d], minlength=n)
+        need = int(np.floor(self.threshold)) + 1  # the first count > threshold
+        for k in np.flatnonzero((before < need) & (self.count >= need)):
+            at = np.flatnonzero(slot == k)[need - before[k] - 1]  # the vote that crossed
+            self.crossed[k] = self.serial + at
+        self.serial += g.size
+
+    def candidates(self):
+        """Groups over the threshold, first crossing first: (centroids (C, D), flat group ids
+        (C,), action (C,)), as ``BlockVotes.candidates``."""
+        over = np.flatnonzero(self.count > self.threshold)
+        over = over[np.argsort(self.crossed[over], kind="stable")]
+        cent = self.sums[over] / self.count[over, None]
+        groups = self.group[over]
+        return cent, groups, groups % self.n_actions
 
 
 def min_pairwise_distance(sites: np.ndarray, fast: bool | None = None) -> float:

@@ -37,6 +37,7 @@ from vqe.result import ORIGIN_ADDED, ORIGIN_TEMPORARY
 
 from .blocks import (
     BlockVotes,
+    SparseBlockVotes,
     first_stage,
     min_distance_select,
     min_pairwise_distance,
@@ -105,7 +106,7 @@ class AdditionController:
 
     def __init__(self, adapt: AdaptConfig, n_actions: int, low, high, grouping: str,
                  fresh_q: Callable[[int], np.ndarray], rng: np.random.Generator,
-                 fast: bool | None = None):
+                 fast: bool | None = None, episodic: bool = False):
         if grouping not in GROUPINGS:
             raise ValueError(f"grouping {grouping!r}: allowed {' | '.join(GROUPINGS)}")
         self.cfg, self.n_actions, self.grouping = adapt, int(n_actions), grouping
@@ -116,14 +117,23 @@ class AdditionController:
         # fast: the compiled STV pipeline (vqe.adapt.compiled.stv_pipe.StvPipe) instead of its
         # numpy twin, StvExtractor + accept + stv_points (same STVs, same order, same bytes)
         self.fast = dim <= MAX_DIM if fast is None else bool(fast)
+        # episodic: an episodic task's STVs come whole, one episode at a time
+        # (observe_episode, vqe.adapt.episodic): no pipe, no carried runs, sparse block votes
+        self.episodic = bool(episodic)
         self.extractor = StvExtractor(dim, "path")  # final runs are flagged
         # block counting only: blocks^D x actions groups (LBG has no use for them, and in the
-        # bait world's 6 dimensions they would be gigabytes)
-        self.votes = BlockVotes(self.low, self.high, adapt.blocks, n_actions,
-                                adapt.stv_batch / n_actions, fast=self.fast
-                                ) if grouping == "blocks" else None
-        self.pipe = StvPipe(dim, self.low, self.high, adapt.temp_n, adapt.stv_point,
-                            self.votes, adapt.stv_batch)
+        # bait world's 6 dimensions they would be gigabytes; a task's are sparse)
+        if grouping != "blocks":
+            self.votes = None
+        elif self.episodic:
+            self.votes = SparseBlockVotes(self.low, self.high, adapt.blocks, n_actions,
+                                          adapt.stv_batch / n_actions)
+        else:
+            self.votes = BlockVotes(self.low, self.high, adapt.blocks, n_actions,
+                                    adapt.stv_batch / n_actions, fast=self.fast)
+        self.pipe = None if self.episodic else StvPipe(
+            dim, self.low, self.high, adapt.temp_n, adapt.stv_point, self.votes,
+            adapt.stv_batch)
         self._points = np.zeros((0, dim))
         self._actions = np.zeros(0, np.int64)
         self.stage = 0
@@ -146,7 +156,10 @@ class AdditionController:
         return self.done
 
     def remap_rows(self, old_to_new: np.ndarray) -> None:
-        """Rename the rows carried by the STV extraction after a site-set change."""
+        """Rename the rows carried by the STV extraction after a site-set change (an
+        episodic task's carries none)."""
+        if self.episodic:
+            return
         if self.fast:
             self.pipe.remap_rows(old_to_new)
         else:
@@ -166,10 +179,14 @@ class AdditionController:
         stvs = self.extractor.feed(*trace)
         if self.done or len(stvs) == 0:
             return False
+        self._queue(stvs, sites)
+        return True
+
+    def _queue(self, stvs: Stvs, sites) -> None:
+        """Queue the representative points and actions of the STVs that count."""
         stvs = stvs.take(self.accept(stvs, np.asarray(sites)))
         self._points = np.vstack([self._points, stv_points(stvs, self.cfg.stv_point)])
         self._actions = np.concatenate([self._actions, stvs.action])
-        return True
 
     def observe(self, trace, sites, q, origin, stage, turn: int) -> SiteSet | None:
         """Take one chunk's trace; a new site set when a grouping added VQEs, else None."""
@@ -177,6 +194,24 @@ class AdditionController:
             return self._observe_fast(trace, sites, q, origin, stage, turn)
         if not self._feed(trace, sites) or self._queued() < self.cfg.stv_batch:
             return None
+        return self._group_queued(sites, q, origin, stage, turn)
+
+    def observe_episode(self, stvs: Stvs, sites, q, origin, stage,
+                        turn: int) -> SiteSet | None:
+        """An episodic task's entry (vqe.adapt.episodic): the STVs of one whole episode
+        (``vqe.adapt.stv.episode_stvs``; none for an episode that does not vote), the site set
+        in force during it, the trial's steps at its end. Those that count are queued (as
+        :meth:`observe` queues a chunk's) and every complete batch is grouped; a new site set
+        when a grouping added VQEs, else None."""
+        if self.done or len(stvs) == 0:
+            return None
+        self._queue(stvs, sites)
+        if self._queued() < self.cfg.stv_batch:
+            return None
+        return self._group_queued(sites, q, origin, stage, turn)
+
+    def _group_queued(self, sites, q, origin, stage, turn: int) -> SiteSet | None:
+        """Group every complete batch of the queue (the numpy path's groupings)."""
         new = None
         cur = (np.asarray(sites), np.asarray(q), np.asarray(origin), np.asarray(stage))
         while not self.done and self._queued() >= self.cfg.stv_batch:
@@ -369,6 +404,16 @@ class IntegrationController:
     def observe(self, trace, sites, q, origin, stage, turn: int) -> SiteSet | None:
         self.tracker.update(q, turn)
         new = self.add.observe(trace, sites, q, origin, stage, turn)
+        return self._after(new, sites, q, origin, stage, turn)
+
+    def observe_episode(self, stvs: Stvs, sites, q, origin, stage,
+                        turn: int) -> SiteSet | None:
+        """An episodic task's entry (``AdditionController.observe_episode``): the greedy
+        tracker read at the episode's end, the addition's groupings, then a merge round when
+        one is due (the first episode end at or after each multiple of ``merge_every``
+        steps)."""
+        self.tracker.update(q, turn)
+        new = self.add.observe_episode(stvs, sites, q, origin, stage, turn)
         return self._after(new, sites, q, origin, stage, turn)
 
     def resume(self, reason: int, sites, q, origin, stage, turn: int) -> SiteSet | None:

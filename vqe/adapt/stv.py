@@ -10,7 +10,9 @@ is then relocated, which ends the *path*). Which runs are kept is the ``scope``:
   reward-area");
 - ``"path"``: every run of a path that ended in the reward area.
 
-Wall hits do not end a run (the move is cancelled but the action is unchanged). Runs may span
+Wall hits do not end a run (the move is cancelled but the action is unchanged). On an episodic
+task (:func:`episode_stvs`, vqe.adapt.episodic) the path is the episode: a run ends when the
+action changes or the episode ends, never spanning two episodes. Runs may span
 chunks: :class:`StvExtractor` keeps the open run (and, for ``"path"``, the runs of the open path)
 between calls, so that feeding a trace in chunks gives exactly the STVs of feeding it whole.
 Work is O(T) numpy per chunk, done by the runner between kernel chunks.
@@ -167,6 +169,32 @@ class StvExtractor:
             if part is not None and len(part):
                 part.start_row = rename(part.start_row)
                 part.end_row = rename(part.end_row)
+
+
+def episode_stvs(obs, next_obs, action, row, turn0: int = 0) -> Stvs:
+    """The STVs of one whole episode of an episodic task (docs/model.md §6.11): every maximal
+    run of consecutive steps with one action, in order; the episode's end ends the last run
+    (``final``, the run that ended the episode, as the run that entered the reward area is in
+    the thesis's worlds).
+
+    obs, next_obs: (T, D) float64 unit-box observations at each step's start and after it (the
+    last ``next_obs``: the terminal or truncated observation); action: (T,) int; row: (T,) int
+    state at each step's start (in the site set in force during the episode); turn0: steps of
+    the trial before this episode. Fields as :class:`Stvs`; ``end_row`` is the row at the step
+    after the run, -1 for the last run (the episode has no step after it).
+    """
+    obs = np.asarray(obs, np.float64)
+    next_obs = np.asarray(next_obs, np.float64)
+    action = np.asarray(action, np.int64)
+    row = np.asarray(row, np.int64)
+    t = action.shape[0]
+    if t == 0:
+        return Stvs.empty(obs.shape[1] if obs.ndim == 2 else 0)
+    s, e = _run_bounds(action, np.zeros(t, np.int8))
+    last = e == t - 1
+    end_row = np.where(last, -1, row[np.minimum(e + 1, t - 1)])
+    return Stvs(obs[s], next_obs[e], action[s], row[s], end_row, e - s + 1, int(turn0) + e,
+                last)
 
 
 def extract_reference(obs, next_obs, action, event, row, scope: str = "final") -> Stvs:

@@ -110,6 +110,7 @@ EXTRA_TYPES: dict[str, np.dtype] = {name: np.dtype(t) for name, t in {
     "merged": np.int64,  # VQEs merged away during the episode
     "over_integration": np.float64,  # mean over-integration share of its merge rounds (null: none)
     "stage": np.int16,  # adaptation stage at the episode's end
+    "voted": np.int8,  # an episodic task's adaptive store: 1 when the episode's STVs counted
     "build_s": np.float64,  # seconds to build the index (median of repeats)
     "query_s": np.float64,  # seconds per query
     "bytes": np.int64,  # bytes the index holds
