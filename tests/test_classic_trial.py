@@ -6,7 +6,9 @@ extras and final store, bit for bit; and numpy's SeedSequence / PCG64 compiled
 Each loop is compiled once per (store kind, world): the matrix tested is every world with the
 Q-Table, every store kind on MountainCar, VQE with radius on CartPole (4-D), tile coding on
 Acrobot (6-D) and a VQE lattice on CartPole (the loop's shortcut), with stores small enough
-that the radius store grows in the middle of an episode and the tile table fills."""
+that the radius store grows in the middle of an episode and the tile table fills; and the
+adaptive stores (one loop call per episode, the controller between) on MountainCar, CartPole
+and Acrobot."""
 
 from __future__ import annotations
 
@@ -17,7 +19,14 @@ import pytest
 import vqe  # noqa: F401 - registers vqe/Pendulum-v1
 from vqe.agent import run_task_trial
 from vqe.classic_trial import ClassicRunner, run_classic_trial
-from vqe.config import BudgetConfig, EnvConfig, LearnerConfig, RunConfig, StoreConfig
+from vqe.config import (
+    AdaptConfig,
+    BudgetConfig,
+    EnvConfig,
+    LearnerConfig,
+    RunConfig,
+    StoreConfig,
+)
 from vqe.kernels import pcg
 from vqe.seeding import STREAM_ENV, episode_seed, trial_seed
 from vqe.tasks import task_of
@@ -94,6 +103,34 @@ def test_compiled_equals_generic_on_gymnasium(world, kind):
         assert compiled.episodes["store_bytes"][0] < compiled.episodes["store_bytes"][-1]
     if kind == "tiles":  # the table filled: later tiles collide
         assert int(compiled.episodes["n_states"][-1]) == STORES["tiles"].table_size
+
+
+# the adaptive stores (vqe.adapt.episodic): trials that add (and merge) VQEs within a few
+# hundred episodes, on 2-D, 4-D and 6-D tasks, by LBG and by block counting
+ADAPTIVE = {
+    "lbg": StoreConfig(name="addition", adapt=AdaptConfig(
+        temp_n=3, stv_batch=60, target=14, first_scope="path", ratio=0.3)),
+    "blocks": StoreConfig(name="addition", adapt=AdaptConfig(
+        temp_n=6, stv_batch=200, target=20, first_scope="path", ratio=0.3,
+        grouping="blocks", blocks=5)),
+    "integration": StoreConfig(name="integration", adapt=AdaptConfig(
+        temp_n=3, stv_batch=60, merge_min_added=16, merge_target=8, first_scope="path",
+        ratio=0.3, merge_every=600, merge_stable_turns=200)),
+}
+ADAPTIVE_CASES = [("cartpole", "lbg", 150), ("cartpole", "integration", 250),
+                  ("mountaincar", "blocks", 40), ("acrobot", "lbg", 12)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("world", "kind", "episodes"), ADAPTIVE_CASES)
+def test_compiled_equals_generic_with_the_adaptive_stores(world, kind, episodes):
+    cfg = config(world, ADAPTIVE[kind], episodes, max_steps=150 if world == "acrobot" else 0)
+    compiled = run_classic_trial(cfg, 1)
+    generic = run_task_trial(cfg, 1, env=gymnasium_env(world, task_of(cfg.env)))
+    assert_same(compiled, generic)
+    assert compiled.extra["stage"][-1] >= 2 and compiled.extra["added"].sum() > 2
+    if kind == "integration":
+        assert compiled.extra["merged"].sum() > 0
 
 
 def test_run_trial_sends_classic_tasks_to_the_compiled_loop(monkeypatch):

@@ -206,8 +206,9 @@ def test_the_agent_refuses_what_it_cannot_run():
         Agent(box, spaces.Discrete(2))
     with pytest.raises(ValueError, match="action_space"):
         Agent(spaces.Box(0, 1, shape=(2,)), spaces.Box(0, 1, shape=(1,)))
-    with pytest.raises(ConfigError, match="store=addition"):
-        Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), store="addition")
+    with pytest.raises(ConfigError, match="store.adapt.vote='best'"):
+        Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), store="addition",
+              adapt={"vote": "best"})
     with pytest.raises(ConfigError, match="learner.epsilon"):
         Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), learner={"epsilon": 2.0})
     agent = Agent(box, spaces.Discrete(2), obs_low=[-1, -1], obs_high=[1, 1], store="tiles")

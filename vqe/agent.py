@@ -407,7 +407,7 @@ class AdaptiveAgent(Agent):
         self.act(None)
 
     def _end_episode(self, terminated: bool) -> None:
-        from vqe.stores import sites_store
+        from vqe.adapt.episodic import swapped_store
 
         tr = self._trace
         dim, n_actions = self.obs_low.shape[0], self.n_actions
@@ -426,11 +426,8 @@ class AdaptiveAgent(Agent):
         self._trace = []
         if new is None:
             return
-        unit = np.zeros(dim), np.ones(dim)
-        st = sites_store(new.sites, n_actions, *unit, self.cfg.learner.q_init,
-                         origin=new.origin, stage=new.stage)
-        st.q[:] = new.q
-        st.visits[:] = new.carry(iview(self._i, "visits")[:c].copy())
+        st = swapped_store(new, iview(self._i, "visits")[:c].copy(), n_actions, dim,
+                           self.cfg.learner.q_init)
         self._template = st
         self._f, self._i = pack(st, self._learner, self.obs_low, self.obs_high,
                                 rng_state(self._i), 0, agent=self._agent.copy())

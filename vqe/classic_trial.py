@@ -1,7 +1,6 @@
 """``run_classic_trial``: a trial on a compiled classic-control task, whole in compiled code.
 
-``env=mountaincar|cartpole|acrobot|pendulum`` run here (``vqe.trial.run_trial`` sends them, but
-for the adaptive stores, which run on the generic path: vqe.adapt.episodic),
+``env=mountaincar|cartpole|acrobot|pendulum`` run here (``vqe.trial.run_trial`` sends them),
 through the compiled episodic loop ``vqe.kernels.episodic``: the world (``vqe.worlds.classic``)
 and the agent in one compiled call for all of a trial's episodes. The result is the one
 ``vqe.agent.run_task_trial`` gives on the same task (the generic path: a Python loop around
@@ -14,6 +13,8 @@ Set-up as vqe.agent's: the task (``vqe.tasks.task_of``), the store over the unit
 (``vqe.agent.build_task_store``, the arrangement's draws from ``setup_rng``), the kernel
 stream's Q values of the rows that exist from the start. The loop stops only when a growing
 store needs room; the store grows (``vqe.stores.grow``) and the loop resumes where it stopped.
+The adaptive stores (``store=addition|integration``, vqe.adapt.episodic) run one loop call
+per episode, recording the episode's trace, and the controller between calls.
 ``store_bytes`` is the packed agent's size (``vqe.agent.Agent.nbytes``, as the generic path
 records it), constant between growths; ``seconds`` is a call's wall-clock time shared evenly
 by the episodes it ended (the loop never leaves compiled code between episodes).
@@ -47,9 +48,6 @@ class ClassicRunner:
         from vqe.worlds.classic import WORLDS
 
         self.cfg = validate(cfg)
-        if cfg.store.name in ADAPTIVE_STORES:
-            raise ValueError(f"store={cfg.store.name}: the compiled episodic loop runs fixed "
-                             "stores; vqe.agent.run_task_trial runs the adaptive ones")
         self.task = task = task_of(cfg.env)
         self.world = WORLDS[cfg.env.name]
         self.params = self.world.params(**dict(task.kwargs))
@@ -71,6 +69,26 @@ class ClassicRunner:
         self.key = np.zeros(task.dim + 1, dtype=np.int64)  # tiles: a tile's key
         self.rows = np.zeros(max(1, self.tilings), dtype=np.int64)  # tiles: current rows
         self.nxt = np.zeros(max(1, self.tilings), dtype=np.int64)  # tiles: the next ones
+        # the adaptive stores (vqe.adapt.episodic): the controller and the episode's trace
+        self.adaptation = None
+        z = np.zeros(0, np.int64)
+        self.trace = (np.zeros((0, task.dim)), z, z.copy())
+        if cfg.store.name in ADAPTIVE_STORES:
+            from vqe.adapt.episodic import TaskAdaptation
+
+            q_init, n_actions = lr.q_init, task.n_actions
+
+            def fresh_q(k: int) -> np.ndarray:
+                q = np.zeros((k, n_actions))
+                fill_uniform(self.rng, q, q_init)
+                return q
+
+            count = int(st.count[0])
+            self.adaptation = TaskAdaptation(cfg, task.dim, n_actions, st.q[:count].copy(),
+                                             self.seed, fresh_q)
+            m = task.max_steps
+            self.trace = (np.zeros((m + 1, task.dim)), np.zeros(m, np.int64),
+                          np.zeros(m, np.int64))
         n = cfg.budget.episodes
         self.out = {"episode_return": np.zeros(n), "steps": np.zeros(n, np.int64),
                     "terminated": np.zeros(n, np.int8), "clipped": np.zeros(n, np.int64),
@@ -106,13 +124,15 @@ class ClassicRunner:
                   self.task.obs_low, self.task.obs_high, *self._store_args(), self.rng, self.wstate,
                   self.obs, self.u, self.ctl, self.acc, self.key, self.rows, self.nxt,
                   o["episode_return"], o["steps"], o["terminated"], o["clipped"],
-                  o["rewards"], o["n_states"])
+                  o["rewards"], o["n_states"], *self.trace)
 
     def run(self, end: int, cols: dict[str, np.ndarray] | None = None) -> None:
         """Run until ``end`` episodes are done, growing the store when the loop asks; fills
         ``cols`` (EPISODE_COLUMNS) for the episodes ended."""
         from vqe.stores.build import grow
 
+        if self.adaptation is not None:
+            return self._run_adaptive(end, cols)
         while self.episodes_done < end:
             first = self.episodes_done
             start = time.perf_counter()
@@ -124,6 +144,31 @@ class ClassicRunner:
                 cols["store_bytes"][first:last] = self.nbytes()
             if last < end:
                 self.store = grow(self.store, self.cfg.store.memory_budget)
+
+    def _run_adaptive(self, end: int, cols: dict[str, np.ndarray] | None) -> None:
+        """:meth:`run` for the adaptive stores: one loop call per episode (a VQE set never
+        grows), its trace to the controller at the episode's end, the new site set (if any)
+        swapped in before the next (``vqe.agent.AdaptiveAgent``'s steps, in the same order)."""
+        from vqe.adapt.episodic import swapped_store
+
+        o, dim, (tr_u, tr_a, tr_row) = self.out, self.task.dim, self.trace
+        while self.episodes_done < end:
+            e = self.episodes_done
+            start = time.perf_counter()
+            self.call(e + 1)
+            t = int(o["steps"][e])
+            st, c = self.store, int(self.store.count[0])
+            new = self.adaptation.end_episode(
+                tr_u[:t], tr_u[1:t + 1], tr_a[:t], tr_row[:t], float(o["episode_return"][e]),
+                bool(o["terminated"][e]), st.sites[:c], st.q[:c], st.origin[:c],
+                st.stage[:c])
+            if new is not None:
+                self.store = swapped_store(new, st.visits[:c], self.task.n_actions, dim,
+                                           self.cfg.learner.q_init)
+            o["n_states"][e] = int(self.store.count[0])
+            if cols is not None:
+                cols["seconds"][e] = time.perf_counter() - start
+                cols["store_bytes"][e] = self.nbytes()
 
     def snapshot(self):
         """The store's final state in observation units (vqe.agent.Agent.snapshot's)."""
@@ -151,5 +196,7 @@ def run_classic_trial(cfg: RunConfig, trial: int) -> TrialResult:
     cols["rewards"][:] = runner.out["rewards"]
     cols["n_states"][:] = runner.out["n_states"]
     extra = {k: runner.out[k].copy() for k in EPISODE_EXTRAS}
+    if runner.adaptation is not None:
+        extra.update(runner.adaptation.extra())
     return TrialResult(trial=trial, seed=runner.seed, episodes=cols,
                        snapshot=runner.snapshot(), extra=extra)

@@ -149,9 +149,8 @@ def run_trial(cfg: RunConfig, trial: int) -> TrialResult:
     """Run every episode of one trial; raises MemoryBudgetError for a Q-Table, or a growing
     store's next doubling, over ``store.memory_budget``. An episodic task runs
     ``vqe.classic_trial.run_classic_trial`` (``env=mountaincar|cartpole|acrobot|pendulum``,
-    compiled whole) or ``vqe.agent.run_task_trial`` (``env=gym``, and the adaptive stores on
-    every task: vqe.adapt.episodic); vqe.episodes."""
-    if cfg.env.name in CLASSIC_TASKS and cfg.store.name not in ADAPTIVE_STORES:
+    compiled whole) or ``vqe.agent.run_task_trial`` (``env=gym``); vqe.episodes."""
+    if cfg.env.name in CLASSIC_TASKS:
         from vqe.classic_trial import run_classic_trial
 
         return run_classic_trial(cfg, trial)

@@ -1,9 +1,11 @@
 """``store=addition | integration`` on an episodic task (docs/model.md §6.11): the thesis's
 controllers between episodes, in the unit box [0, 1]^D.
 
-``vqe.agent.AdaptiveAgent`` (the generic path, ``vqe.agent.run_task_trial``) records each
-step's unit-box observation, the observation after the step, the action and the row, and at the
-episode's end calls :meth:`TaskAdaptation.end_episode`, which
+``vqe.agent.AdaptiveAgent`` (the generic path, ``vqe.agent.run_task_trial``) and the compiled
+episodic loop of the classic tasks (``vqe.classic_trial``, one loop call per episode, the same
+records bit for bit: tests/test_classic_trial.py) record each step's unit-box observation, the
+observation after the step, the action and the row, and at the episode's end call
+:meth:`TaskAdaptation.end_episode`, which
 
 1. decides whether the episode votes (``store.adapt.vote``): ``mean`` (default) when its return
    is at least the mean return of the last ``vote_window`` episodes, itself included;
@@ -74,6 +76,18 @@ def task_adapt(cfg: RunConfig, dim: int, n_actions: int) -> AdaptConfig:
     target = a.merge_min_added if cfg.store.name == "integration" else a.target
     return dataclasses.replace(a, ratio=ratio, target=target,
                                temp_n=task_temp_n(a.temp_n, a.temp_max, dim))
+
+
+def swapped_store(new: SiteSet, visits: np.ndarray, n_actions: int, dim: int, q_init: float):
+    """The fixed VQE store (vqe.stores.sites_store, over the unit box) of a new site set: its
+    Q rows, origins and stages, the visits of the rows it keeps (``visits``: the old rows')."""
+    from vqe.stores import sites_store
+
+    st = sites_store(new.sites, n_actions, np.zeros(dim), np.ones(dim), q_init,
+                     origin=new.origin, stage=new.stage)
+    st.q[:] = new.q
+    st.visits[:] = new.carry(np.asarray(visits))
+    return st
 
 
 class TaskAdaptation:

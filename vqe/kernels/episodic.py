@@ -35,7 +35,10 @@ epsilon); ``low``, ``high`` (D,) the observation box; the StoreArrays fields in 
 (N_OBS,), ``u`` (D,) float64; ``ctl`` int64[N_CTL]; ``acc`` float64[N_ACC]; tiles only
 (int64): ``key`` (1 + D,) scratch, ``rows`` and ``nxt`` (tilings,) the current rows and the
 next ones; per-episode outputs (episodes,): return (float64), steps, terminated (int8),
-clipped, rewards, n_states (int64). Returns the number of steps run.
+clipped, rewards, n_states (int64); the trace of the episode (the adaptive stores,
+vqe.adapt.episodic; empty arrays: none): ``tr_u`` (max_steps + 1, D) float64 the unit-box
+observation after each step (row 0: the reset's), ``tr_a`` and ``tr_row`` (max_steps,) int64
+each step's action and row. Returns the number of steps run.
 """
 
 from __future__ import annotations
@@ -93,9 +96,11 @@ def _compile_loop(kind: int):
                  low, high, kind_, count, q, visits, lo, inv_w, nlat, keys, table, sites,
                  origin, stage, glo, gh, ginv, gdims, gstride, cstart, cand, fill, params,
                  rng, wstate, obs, u, ctl, acc, key, rows, nxt,
-                 out_return, out_steps, out_terminated, out_clipped, out_rewards, out_states):
+                 out_return, out_steps, out_terminated, out_clipped, out_rewards, out_states,
+                 tr_u, tr_a, tr_row):
         if kind_ != kind:
             raise ValueError(wrong_call)
+        record = tr_a.shape[0] > 0  # the adaptive stores' trace of the episode
         # the world's dimensions and (where fixed) actions are constants: loops unroll
         dim, fixed_actions = world_shape(p)
         n_actions = fixed_actions if fixed_actions > 0 else q.shape[1]
@@ -163,6 +168,9 @@ def _compile_loop(kind: int):
                     u[d] = (x - low[d]) / span[d]
                 if out:
                     clipped += 1
+                if record:  # the observation after `steps` steps of the episode
+                    for d in range(dim):
+                        tr_u[steps, d] = u[d]
             truncated = phase == PHASE_STEP_LOOKUP and steps >= max_steps
             nrow = -1
             if not (phase == PHASE_STEP_LOOKUP and terminated):
@@ -296,6 +304,9 @@ def _compile_loop(kind: int):
                     if q[urow, b] > best_q:
                         best_q = q[urow, b]
                         a = b
+            if record:  # the row and action of the episode's step `steps`
+                tr_row[steps] = row
+                tr_a[steps] = a
             phase = PHASE_STEP
         rng[0], rng[1], rng[2], rng[3] = s0, s1, s2, s3
         ctl[C_EPISODE] = e
