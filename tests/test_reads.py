@@ -289,6 +289,7 @@ def test_every_key_an_adaptive_task_trial_reads_is_declared(store, adapt):
     with Tracer() as t:
         result = run_trial(cfg, 0)
     assert result.extra["added"].sum() > 2
+    assert (result.extra["merged"].sum() > 0) == (store == "integration")  # rounds traced too
     assert {"store.adapt.stv_batch", "store.adapt.vote", "store.adapt.temp_max"} <= t.reads
     assert t.reads <= declared, sorted(t.reads - declared)
     assert "store.adapt.chunk" not in declared
