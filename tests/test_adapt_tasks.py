@@ -7,10 +7,12 @@ rule, Delaunay neighbours for each merge); composition and determinism."""
 from __future__ import annotations
 
 import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from scipy.spatial import Delaunay
+from test_classic_trial import assert_same
 
 import vqe.adapt.controller as controller_module
 from vqe.adapt.blocks import BlockVotes, SparseBlockVotes
@@ -211,17 +213,6 @@ def test_integration_on_cartpole_merges_delaunay_neighbours(monkeypatch):
     over = r.extra["over_integration"]
     assert np.isfinite(over).sum() == len(rounds) and ((over[np.isfinite(over)] >= 0)
                                                       & (over[np.isfinite(over)] <= 1)).all()
-
-
-def assert_same(a, b):
-    for col in a.episodes:
-        if col != "seconds":
-            np.testing.assert_array_equal(a.episodes[col], b.episodes[col], err_msg=col)
-    assert set(a.extra) == set(b.extra)
-    for col in a.extra:
-        np.testing.assert_array_equal(a.extra[col], b.extra[col], err_msg=col)
-    for k, v in a.snapshot.arrays().items():
-        np.testing.assert_array_equal(v, b.snapshot.arrays()[k], err_msg=k)
 
 
 def test_same_config_and_seed_same_records_and_gymnasiums_own_cartpole_agrees():

@@ -110,9 +110,11 @@ def space_box(observation_space, obs_low=None, obs_high=None) -> tuple[np.ndarra
 
 class Agent:
     """Q-learning over a partition of the observation box (``store``: lattice | qblock | vqe |
-    radius | tiles, with its settings as keywords: ``n``, ``arrangement``, ``radius``,
-    ``tilings``, ...: vqe.config.StoreConfig, ``store="tiles"`` with n = 8 unless given, as
-    ``store=tiles`` on the command line) for Discrete actions. ``learner``: alpha, gamma,
+    radius | tiles | addition | integration, with its settings as keywords: ``n``,
+    ``arrangement``, ``radius``, ``tilings``, ``adapt={...}`` (vqe.config.AdaptConfig's
+    fields), ...: vqe.config.StoreConfig, ``store="tiles"`` with n = 8 unless given, as
+    ``store=tiles`` on the command line; the adaptive stores make an :class:`AdaptiveAgent`)
+    for Discrete actions. ``learner``: alpha, gamma,
     epsilon, q_init (vqe.config.LearnerConfig; epsilon-greedy). ``seed``: the 64-bit seed of
     the agent's streams (a trial's derived seed, vqe.seeding): the store's set-up and the
     xoshiro256** stream of Q values and actions; ``learn`` resets episode k of the agent's

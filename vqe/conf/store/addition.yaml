@@ -2,6 +2,8 @@
 # temp_n x temp_n lattice; state transition vectors (STVs) are grouped every stv_batch STVs
 # (Model II: block counting; Model I: LBG) and VQEs are added at the groups' centroids,
 # up to `target` VQEs. Readings of the open points: docs/interpretations.md (adaptive methods).
+# On the episodic tasks (env=mountaincar|cartpole|acrobot|pendulum|gym) it adapts between episodes
+# in the unit box, with store.adapt.grouping, vote, vote_window and temp_max (docs/model.md §6.11).
 name: addition
 adapt:
   temp_n: 10
