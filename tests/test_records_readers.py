@@ -175,5 +175,7 @@ def test_the_trials_extras_are_the_declared_ones():
     task_cfg = RunConfig()
     task_cfg.env.name, task_cfg.budget.episodes = "mountaincar", 1
     task = {k: v.dtype for k, v in run_trial(task_cfg, 0).extra.items()}
+    task_cfg.store.name = "addition"  # the adaptive stores on a task add `voted`
+    task.update({k: v.dtype for k, v in run_trial(task_cfg, 0).extra.items()})
     assert adaptive.keys() | bench.keys() | task.keys() == EXTRA_TYPES.keys()
     assert {**adaptive, **bench, **task} == EXTRA_TYPES

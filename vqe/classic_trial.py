@@ -156,6 +156,8 @@ class ClassicRunner:
             e = self.episodes_done
             start = time.perf_counter()
             self.call(e + 1)
+            if self.episodes_done != e + 1:  # only a growing store stops early
+                raise RuntimeError("the episodic loop stopped early on a VQE set")
             t = int(o["steps"][e])
             st, c = self.store, int(self.store.count[0])
             new = self.adaptation.end_episode(
