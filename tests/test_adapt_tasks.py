@@ -258,6 +258,9 @@ def test_composition_accepts_the_adaptive_stores_on_tasks_and_checks_their_keys(
         with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
             validate(RunConfig(env=EnvConfig(name="acrobot"),
                                store=StoreConfig(name="addition", adapt=AdaptConfig(**adapt))))
+    with pytest.raises(ConfigError, match="for the trace of an episode of 1000000000 steps"):
+        validate(RunConfig(env=EnvConfig(name="cartpole", max_steps=10**9),
+                           store=StoreConfig(name="integration")))
     with pytest.raises(ConfigError, match="store.adapt.grouping='lbg' is out of range: allowed "
                        "auto in env=model2"):
         validate(RunConfig(store=StoreConfig(name="addition", adapt=AdaptConfig(grouping="lbg"))))

@@ -435,6 +435,12 @@ def store_parts(cfg: RunConfig, dim: int | None = None, n_actions: int | None = 
                   f"store.adapt.{limit_key}={getattr(a, limit_key)})")]
         if s.name == "integration":
             parts.append((8 * dim * a.probe, f"store.adapt.probe={a.probe} probe points"))
+        if cfg.env.name in TASKS:  # an episode's trace (an Agent's env has no known limit)
+            from vqe.tasks import task_of
+
+            steps = task_of(cfg.env).max_steps
+            parts.append((trace_bytes(steps, dim), f"the trace of an episode of {steps} steps "
+                          "(env.max_steps)"))
         return parts
     count = max(a.temp_n**dim, getattr(a, limit_key))
     parts = [(sites_bytes(count, dim, n_actions),
