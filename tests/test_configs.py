@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import contextlib
+from collections import Counter
 from pathlib import Path
 from types import MappingProxyType
 
@@ -12,6 +13,7 @@ import pytest
 from vqe.app import CONF_DIR, experiment_overrides, register
 from vqe.sweep.compose import compose_points
 from vqe.sweep.hydra_launch import job_overrides
+from vqe.sweep.points import dedupe
 
 EXPERIMENTS = tuple(sorted(p.stem for p in Path(CONF_DIR, "experiment").glob("*.yaml")))
 
@@ -62,7 +64,15 @@ def test_every_experiment_composes_at_both_budgets(name):
         assert points, name
         assert {p.cfg.experiment for p in points} == {name}  # the id is the file name
         assert {p.cfg.budget.name for p in points} == {budget}
-        assert len({p.run_key for p in points}) == len(points)
+        if name in BEYOND:
+            # a fixed store does not read store.adapt.grouping, an adaptive one store.n: the
+            # grid repeats their points and the driver runs each once (dedupe)
+            kinds = Counter(p.cfg.store.name for p in dedupe(points))
+            sizes = len({p.cfg.store.n for p in points})
+            assert kinds == {"lattice": sizes, "vqe": sizes, "tiles": sizes,
+                             "addition": 2, "integration": 2}, kinds
+        else:
+            assert len({p.run_key for p in points}) == len(points)
     t, q = thesis[0].cfg, quick[0].cfg
     assert q.budget.turns * q.budget.episodes <= t.budget.turns * t.budget.episodes
     assert q.trials <= t.trials and len(quick) <= len(thesis)
@@ -89,7 +99,10 @@ def test_beyond_experiments_refuse_the_thesis_budget(name):
     assert str(err.value) == (f"budget=thesis: {name} has no thesis budget (it is not the "
                               "thesis's): use budget=full or budget=quick")
     full = sweep_points(f"+experiment={name}", "budget=full")
-    assert {p.cfg.store.name for p in full} == {"lattice", "vqe", "tiles"}
+    assert {p.cfg.store.name for p in full} == {"lattice", "vqe", "tiles", "addition",
+                                                "integration"}
+    assert {p.cfg.store.adapt.first_scope for p in full
+            if p.cfg.store.name in ("addition", "integration")} == {"path"}
     assert {(p.cfg.learner.alpha, p.cfg.learner.gamma, p.cfg.learner.epsilon,
              p.cfg.learner.q_init) for p in full} == {(0.1, 0.99, 0.1, 0.0)}
     assert {p.cfg.trials for p in full} == {10}

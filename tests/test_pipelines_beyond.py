@@ -51,6 +51,39 @@ def test_report_section_rows():
     assert beyond.section(frame().iloc[0:0]) == []
 
 
+def adaptive_frame():
+    """frame() plus addition with LBG and with block counting (store_n null: not read), 2
+    trials each: returns -100 / -110 (LBG) and -90 / -95 (blocks) over the last 2 episodes,
+    states 196 at the end."""
+    rows = []
+    for grouping, levels in (("lbg", (-100.0, -110.0)), ("blocks", (-90.0, -95.0))):
+        for trial in range(2):
+            for ep in range(8):
+                rows.append({"experiment": "beyond_mountaincar", "budget": "full",
+                             "run_key": f"key-addition-{grouping}", "trial": trial,
+                             "episode": ep, "status": "ok", "message": "",
+                             "store_name": "addition", "store_n": np.nan,
+                             "store_adapt_grouping": grouping,
+                             "n_states": 196 if ep == 7 else 100,
+                             "extra_episode_return": levels[trial] if ep >= 6 else -200.0})
+    both = pd.concat([frame(), pd.DataFrame(rows)], ignore_index=True)
+    return both.assign(store_adapt_grouping=both["store_adapt_grouping"].where(
+        both["store_name"] == "addition", None))
+
+
+def test_adaptive_stores_are_one_row_per_grouping():
+    table = beyond.tradeoff_table(adaptive_frame())
+    got = {(r.variant, r.trial): (r.value, r.states) for r in table.itertuples()}
+    assert got[("addition (LBG)", 0)] == (-100.0, 196.0)
+    assert got[("addition (block counting)", 1)] == (-95.0, 196.0)
+    assert got[("Q-Table", 1)] == (-170.0, 100.0) and len(got) == 8
+    rows = [line for line in beyond.section(adaptive_frame()) if line.startswith("| Mountain")]
+    assert [r.split(" | ")[2:4] for r in rows] == [
+        ["Q-Table", "10"], ["tile coding", "10"], ["addition (LBG)", "-"],
+        ["addition (block counting)", "-"]]
+    assert rows[2].startswith("| MountainCar-v0 | full | addition (LBG) | - | -105.0 [")
+
+
 def test_full_is_read_before_quick():
     both = pd.concat([frame("quick").assign(extra_episode_return=0.0), frame("full")])
     sub, used = beyond.task_frame(both, "mountaincar")

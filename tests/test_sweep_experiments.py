@@ -11,6 +11,8 @@ import pyarrow.parquet as pq
 import pytest
 from test_configs import EXPERIMENTS, sweep_points
 
+from vqe.sweep.points import dedupe
+
 TINY = ("budget=quick", "budget.episodes=2", "budget.turns=300", "trials=1",
         "launcher.backend=serial", "launcher.progress=false")
 NO_TURNS = frozenset({"ch3_nn"})  # its trial is a search benchmark of one episode; turns are unused
@@ -31,7 +33,8 @@ def test_experiment_runs_at_a_tiny_budget(name, results, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["vqe"])
     tiny = [a for a in TINY if name not in NO_TURNS or not a.startswith("budget.")]
     assert main(["-m", f"+experiment={name}", f"results_dir={results}", *tiny]) == 0
-    points = sweep_points(f"+experiment={name}", f"results_dir={results}", *tiny)
+    # an adaptive store of beyond_* ignores store.n: its repeated points run once (dedupe)
+    points = dedupe(sweep_points(f"+experiment={name}", f"results_dir={results}", *tiny))
     episodes = points[0].cfg.budget.episodes
     files = sorted(Path(results, "runs", name).glob("*.parquet"))
     assert sorted(f.stem for f in files) == sorted(p.run_key for p in points)

@@ -3,10 +3,12 @@
 Experiments ``beyond_mountaincar``, ``beyond_cartpole``, ``beyond_acrobot``,
 ``beyond_pendulum`` (conf/experiment/beyond_*.yaml, ``make beyond``): the Q-Table, a VQE set
 (MountainCar: the lattice rotated by 30 degrees; the others: uniform random sites) and tile
-coding, each at several sizes (``store.n``), budgets ``full`` and ``quick``. Figures per task:
+coding, each at several sizes (``store.n``), and the adaptive stores, addition and integration,
+one point per grouping (LBG, block counting), budgets ``full`` and ``quick``. Figures per task:
 
 - ``<task>_curves``: the return per episode (mean over trials in blocks of episodes, with the
-  95 % interval of the mean over trials), one panel per store, one curve per size;
+  95 % interval of the mean over trials), one panel per store, one curve per size (per
+  grouping for an adaptive store);
 - ``<task>_tradeoff``: the final return (mean of the last 25 % of episodes, per trial) against
   the number of states held at the end (log scale), one line per store, 95 % bootstrap
   intervals over trials;
@@ -32,8 +34,12 @@ from .stats import per_trial
 CHAPTER = "beyond"
 TASKS = ("mountaincar", "cartpole", "acrobot", "pendulum")
 EXPERIMENTS = tuple(f"beyond_{t}" for t in TASKS)
-STORES = ("lattice", "vqe", "tiles")
-STORE_LABELS = {"lattice": "Q-Table", "vqe": "VQE", "tiles": "tile coding"}
+STORES = ("lattice", "vqe", "tiles", "addition", "integration")
+ADAPTIVE = ("addition", "integration")
+STORE_LABELS = {"lattice": "Q-Table", "vqe": "VQE", "tiles": "tile coding",
+                "addition": "addition", "integration": "integration"}
+GROUPING = "store_adapt_grouping"
+GROUPING_LABELS = {"lbg": "LBG", "auto": "LBG", "blocks": "block counting"}
 TASK_TITLES = {"mountaincar": "MountainCar-v0", "cartpole": "CartPole-v1",
                "acrobot": "Acrobot-v1", "pendulum": "Pendulum-v1 (5 torques)"}
 RETURN = "extra_episode_return"
@@ -60,6 +66,14 @@ def _blocked(sub: pd.DataFrame) -> pd.DataFrame:
     return sub.assign(episode=(sub["episode"] // width) * width + (width - 1) / 2.0)
 
 
+def with_grouping(sub: pd.DataFrame) -> pd.DataFrame:
+    """``sub`` with the column ``grouping``: an adaptive store's grouping label (LBG, block
+    counting), "-" for a fixed store (which does not read it)."""
+    names = param(sub, "store_name")
+    labels = param(sub, GROUPING, "auto").fillna("auto").map(GROUPING_LABELS)
+    return sub.assign(grouping=labels.where(names.isin(ADAPTIVE), "-"))
+
+
 def _curves(sub, used, out, task):
     stores = [s for s in STORES if (param(sub, "store_name") == s).any()]
     fig, axes = figures.new(ncols=max(1, len(stores)), width=4.2, height=3.4, sharey=True)
@@ -67,8 +81,12 @@ def _curves(sub, used, out, task):
         figures.empty_axes(axes[0, 0], f"beyond_{task}: not run")
     for ax, store in zip(axes[0], stores, strict=False):
         part = _blocked(ok_rows(sub[param(sub, "store_name") == store]))
-        figures.learning_curves(ax, part, "store_n", RETURN, ylabel="return per episode",
-                                label=lambda n: f"n = {int(n)}")
+        if store in ADAPTIVE:
+            figures.learning_curves(ax, with_grouping(part), "grouping", RETURN,
+                                    ylabel="return per episode")
+        else:
+            figures.learning_curves(ax, part, "store_n", RETURN, ylabel="return per episode",
+                                    label=lambda n: f"n = {int(n)}")
         ax.set_title(STORE_LABELS[store], fontsize=10)
     return figures.save(fig, out, CHAPTER, f"{task}_curves",
                         f"{TASK_TITLES[task]}: return per episode by store and size",
@@ -78,15 +96,28 @@ def _curves(sub, used, out, task):
 
 
 def tradeoff_table(sub: pd.DataFrame) -> pd.DataFrame:
-    """Per trial: store, n, its final return (last 25 % of episodes) and ``states``, the mean
-    number of states its run point held at the end."""
+    """Per trial: store, n (null for an adaptive store), grouping (:func:`with_grouping`),
+    ``variant`` (the store's label, with its grouping for an adaptive store), its final return
+    (last 25 % of episodes) and ``states``, the mean number of states its run point held at the
+    end."""
+    by = ["store_name", "store_n", "grouping"]
     if sub.empty or RETURN not in sub:
-        return pd.DataFrame(columns=["store_name", "store_n", "run_key", "trial", "value",
-                                     "states"])
-    final = per_trial(sub, ["store_name", "store_n"], RETURN, "last25")
-    states = per_trial(sub, ["store_name", "store_n"], "n_states", "last")
+        return pd.DataFrame(columns=by + ["variant", "run_key", "trial", "value", "states"])
+    sub = with_grouping(sub).assign(store_n=param(sub, "store_n"))
+    final = per_trial(sub, by, RETURN, "last25")
+    states = per_trial(sub, by, "n_states", "last")
     mean_states = states.groupby("run_key")["value"].mean()
-    return final.assign(states=final["run_key"].map(mean_states))
+    variant = [STORE_LABELS.get(s, s) + ("" if g == "-" else f" ({g})")
+               for s, g in zip(final["store_name"], final["grouping"], strict=True)]
+    return final.assign(states=final["run_key"].map(mean_states), variant=variant)
+
+
+def _variant_order(table: pd.DataFrame) -> list[str]:
+    """The variants of a trade-off table in the order of STORES, then grouping."""
+    rank = {s: i for i, s in enumerate(STORES)}
+    pairs = table[["store_name", "grouping", "variant"]].drop_duplicates()
+    pairs = pairs.assign(rank=pairs["store_name"].map(rank))
+    return list(pairs.sort_values(["rank", "grouping"], kind="stable")["variant"])
 
 
 def _tradeoff(sub, used, out, task):
@@ -95,9 +126,8 @@ def _tradeoff(sub, used, out, task):
     if table.empty:
         figures.empty_axes(axes[0, 0], f"beyond_{task}: not run")
     else:
-        order = [s for s in STORES if (table["store_name"] == s).any()]
-        figures.sweep_curve(axes[0, 0], table, "states", hue="store_name", order=order,
-                            label=lambda s: STORE_LABELS.get(s, s), logx=True,
+        figures.sweep_curve(axes[0, 0], table, "states", hue="variant",
+                            order=_variant_order(table), label=str, logx=True,
                             xlabel="states held at the end (rows)",
                             ylabel="final return (last 25 % of episodes)")
     return figures.save(fig, out, CHAPTER, f"{task}_tradeoff",
@@ -158,11 +188,14 @@ def section(df: pd.DataFrame, budget: str | None = None) -> list[str]:
     for task in TASKS:
         sub, used = task_frame(df, task, budget)
         table = tradeoff_table(sub)
-        for (store, n), g in table.groupby(["store_name", "store_n"], sort=True):
-            values = g["value"].to_numpy(float)
-            m, lo, hi = mean_ci(values[:, None], axis=0)
-            rows.append((task, used, STORE_LABELS.get(store, store), int(n), float(m[0]),
-                         float(lo[0]), float(hi[0]), float(g["states"].mean()), len(values)))
+        for variant in _variant_order(table):
+            of_variant = table[table["variant"] == variant]
+            for n, g in of_variant.groupby("store_n", sort=True, dropna=False):
+                values = g["value"].to_numpy(float)
+                m, lo, hi = mean_ci(values[:, None], axis=0)
+                rows.append((task, used, variant, "-" if pd.isna(n) else str(int(n)),
+                             float(m[0]), float(lo[0]), float(hi[0]),
+                             float(g["states"].mean()), len(values)))
     if not rows:
         return []
     lines = ["## Beyond the thesis: the stores on classic control", "",

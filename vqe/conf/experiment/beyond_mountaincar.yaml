@@ -7,6 +7,9 @@
 # beyond, 30 minutes on 2 cores for the four tasks) and quick (make beyond BEYOND_BUDGET=quick);
 # there is no thesis budget. budget.turns is not read by an episodic task (an episode ends at
 # termination or the limit).
+# The adaptive stores, addition and integration, grouping by LBG and by block counting, one
+# point each (store.n is theirs to ignore; target 196 VQEs, first_scope=path: docs/gym.md,
+# docs/interpretations.md "Episodic tasks").
 defaults:
   - override /env: mountaincar
   - override /store: lattice
@@ -20,14 +23,16 @@ budgets:
     turns: 1
     trials: 10
     grid:
-      store: lattice,vqe,tiles
+      store: lattice,vqe,tiles,addition,integration
+      store.adapt.grouping: lbg,blocks
       store.n: 6,10,14,20,28
   quick:
     episodes: 300
     turns: 1
     trials: 2
     grid:
-      store: lattice,vqe,tiles
+      store: lattice,vqe,tiles,addition,integration
+      store.adapt.grouping: lbg,blocks
       store.n: 10,20
 learner:
   alpha: 0.1
@@ -35,4 +40,6 @@ learner:
   epsilon: 0.1
   q_init: 0.0
 store:
+  adapt:
+    first_scope: path  # every run of a voting episode (the thesis's final run alone adds ~nothing here)
   angle: 30.0
