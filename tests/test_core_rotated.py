@@ -13,6 +13,7 @@ from vqe.kernels.rotated import (
     lattice_nearest_batch,
     lattice_size,
 )
+from vqe.kernels.stores import DERIVED_FIELDS
 from vqe.nn.brute import nearest_kernel
 from vqe.stores import sites_store
 from vqe.stores.arrangements import jitter_sites, lattice_sites, rotate_sites
@@ -174,9 +175,10 @@ def test_trials_equal_the_candidate_grids_bit_for_bit(world, n, angle, n_actions
         runner.run(turns, trace=tr)
         traces.append(tr)
     assert fast.counts == slow.counts
-    for f, s in zip(fast.store, slow.store, strict=True):
-        if isinstance(f, np.ndarray) and f is not fast.store.n:
-            np.testing.assert_array_equal(f, s)
+    for name, f in fast.store._asdict().items():  # (n differs; the slow set, n = 0 in
+        # Model I, gets the polar sites table, a lookup aid)
+        if isinstance(f, np.ndarray) and name not in ("n", *DERIVED_FIELDS):
+            np.testing.assert_array_equal(f, getattr(slow.store, name))
     for f, s in zip(*traces, strict=True):
         np.testing.assert_array_equal(f, s)
     np.testing.assert_array_equal(fast.pos, slow.pos)

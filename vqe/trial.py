@@ -17,8 +17,9 @@ import time
 import numpy as np
 
 from vqe.config import ADAPTIVE_STORES, CLASSIC_TASKS, TASKS, LearnerConfig, RunConfig
+from vqe.kernels import polar_sites
 from vqe.kernels.rng import fill_uniform
-from vqe.kernels.stores import GROWING_KINDS, StoreArrays
+from vqe.kernels.stores import GROWING_KINDS, KIND_SITES, StoreArrays
 from vqe.kernels.turns import (
     POLICY_CODES,
     LearnerParams,
@@ -44,7 +45,8 @@ from vqe.stores import (
 )
 from vqe.stores.arrangements import arranged_sites, lattice_sites
 from vqe.validation import validate
-from vqe.worlds.spec import WorldSpec, make_world
+from vqe.worlds import baitview
+from vqe.worlds.spec import BAITVIEW, WorldSpec, make_world
 
 
 def initial_sites(cfg: RunConfig, world: WorldSpec, setup: np.random.Generator):
@@ -84,7 +86,13 @@ def learner_parameters(lr: LearnerConfig) -> LearnerParams:
 
 
 class TrialRunner:
-    """The mutable state of one trial between kernel calls: store, agent, random stream."""
+    """The mutable state of one trial between kernel calls: store, agent, random stream.
+
+    An untraced call of at least ``table_min_turns`` turns on Model I's irregular VQE set
+    first gives the store its polar sites table (``vqe.kernels.polar_sites``: the same rows,
+    fewer atan2 calls; built once per site set, not counted in ``store_bytes``)."""
+
+    table_min_turns = 10_000  # shorter calls do not repay the table's build (~1 ms)
 
     def __init__(self, cfg: RunConfig, trial: int):
         self.cfg = validate(cfg)
@@ -118,6 +126,8 @@ class TrialRunner:
         counts = np.zeros(2, dtype=np.int64)
         state = self.state(counts)
         w = self.world
+        if trace is None and n >= self.table_min_turns:
+            self.add_polar_table()
         done = 0
         while done < n or self.clock[1] < 0:
             tr = self._no_trace if trace is None else Trace(*(a[done:] for a in trace))
@@ -128,6 +138,17 @@ class TrialRunner:
                     raise RuntimeError("the turn loop stopped early on a fixed store")
                 self.store = grow(self.store, self.cfg.store.memory_budget)
         return int(counts[0]), int(counts[1])
+
+    def add_polar_table(self) -> None:
+        """Give the store its polar sites table if it is Model I's irregular 2-D VQE set
+        (not a lattice, nor a turned one: those have their own arithmetic) without one."""
+        st, w = self.store, self.world
+        if (w.kind != BAITVIEW or w.dim != 2 or st.kind != KIND_SITES or int(st.n[0]) != 0
+                or st.ptab.shape[0] > 0 or getattr(self, "_table_tried", None) is st.sites):
+            return
+        self._table_tried = st.sites  # a set too large for the table is not tried again
+        self.store = st._replace(ptab=polar_sites.build(
+            st, baitview.distance_bound(w.params, w.geo)))
 
     def replace_store(self, store: StoreArrays, look_up: bool = True) -> None:
         """Swap in a new site set (adaptive methods); the current state is looked up again,

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vqe.kernels.stores import StoreArrays, param_vector
+from vqe.kernels.stores import DERIVED_FIELDS, StoreArrays, param_vector
 
 # i[0:HEADER]: sizes, then the offset of every part (f parts index f, i parts index i)
 (H_KIND, H_DIM, H_ACT, H_ROWS, H_KEYW, H_SLOTS, H_NCAND, H_NCSTART, H_NFILL, H_NPARAMS,
@@ -120,6 +120,9 @@ def unpack(f: np.ndarray, i: np.ndarray, kind_dtypes: StoreArrays) -> StoreArray
             continue
         if name == "params" and not isinstance(like, np.ndarray):
             fields[name] = like  # a named record (vqe.kernels.stores): constants, packed as read
+            continue
+        if name in DERIVED_FIELDS:  # lookup aids (Model I's polar table): not packed
+            fields[name] = np.zeros((0,) * like.ndim, like.dtype)
             continue
         flat = fview(f, i, name) if name in F_PARTS else iview(i, name)
         shape = (-1, *like.shape[1:]) if like.ndim > 1 else (-1,)

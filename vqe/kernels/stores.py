@@ -49,6 +49,9 @@ class StoreArrays(NamedTuple):
     KIND_RADIUS: sites within the radius, in segments); fill (n_buckets + 1,): KIND_RADIUS's
     list lengths, then the longest (``vqe.kernels.index``).
     params: the kind's parameter record, RowParams or (KIND_RADIUS) RadiusParams.
+    ptab: (R, C) int16, a 2-D VQE set's site by (distance, pseudo-angle) for Model I's
+    untraced turns (``vqe.kernels.polar_sites``), or (0, 0): an aid to the lookup, derived
+    from the sites and their grid, so not counted in ``store_bytes``.
     """
 
     kind: int
@@ -72,6 +75,12 @@ class StoreArrays(NamedTuple):
     cand: np.ndarray
     fill: np.ndarray
     params: RowParams | RadiusParams
+    ptab: np.ndarray
+
+
+# fields that are not the store's data but derived aids to its lookup: store_nbytes leaves
+# them out, the packed agent does not carry them
+DERIVED_FIELDS = ("ptab",)
 
 
 class RowParams(NamedTuple):
@@ -118,6 +127,7 @@ def empty_fields(dim: int, n_actions: int) -> dict:
         ginv=np.ones(dim), gdims=np.ones(dim, dtype=np.int64),
         gstride=np.ones(dim, dtype=np.int64), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(),
         fill=np.zeros(1, dtype=np.int64), params=RowParams(0.0),
+        ptab=np.zeros((0, 0), dtype=np.int16),
     )
 
 

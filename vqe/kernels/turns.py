@@ -50,6 +50,7 @@ from numba import njit
 
 from vqe.kernels.index import LIST_SLACK, bucket_coord, list_room, radius_insert
 from vqe.kernels.polar import P_MARGIN, POLAR_BINS, U_MARGIN, polar_table, pseudo_angle
+from vqe.kernels.polar_sites import ROWS_PER_UNIT
 from vqe.kernels.rng import step
 from vqe.kernels.rotated import lattice_cell, lattice_frame
 from vqe.kernels.stores import (
@@ -247,6 +248,15 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
         ra, rb, rt0, rt1, r_margin = lattice_frame(sites, rot_m) if rot_m > 0 else (
             0.0, 0.0, 0.0, 0.0, 0.0)
         inv_norm = 1.0 / world.norm if fast else 1.0
+        # an irregular 2-D VQE set's site by (distance, pseudo-angle) after an untraced move in
+        # Model I, where the table certifies one (vqe.kernels.polar_sites), else the exact path
+        ptab = store.ptab
+        p_sites = (fast and kind == KIND_SITES and not record and n_areas == 1
+                   and ptab.shape[0] > 0)
+        p_rows = ptab.shape[0]
+        p_cols = ptab.shape[1]
+        p_cq = p_cols * 0.25
+        p_dist = inv_norm * ROWS_PER_UNIT  # rows per arena unit (exact: a power of two)
         row = clock[1]
         t = clock[0]
         W.areas(world, geo, t, centres)
@@ -336,19 +346,30 @@ def _compile_loop(world, kind, fixed_dim=0, fixed_actions=0):
                         break
                     coord[2 * k] = min(max(int(math.floor(u0)), 0), n_div - 1)
                     coord[2 * k + 1] = p_above[b] if gap >= 0.0 else p_below[b]
-            # ---- observe (the world: docs/model.md §3), unless the shortcut found the cells
-            if not clear:
+            # ---- the polar sites table (vqe.kernels.polar_sites; its lookup written out)
+            prow = -1
+            if p_sites and moved:
+                cos_h, sin_h = memo[16, 1], memo[16, 2]
+                dx = centres[0, 0] - px
+                dy = centres[0, 1] - py
+                u0 = math.sqrt(dx * dx + dy * dy) * p_dist
+                pa = pseudo_angle(dx * cos_h + dy * sin_h, dy * cos_h - dx * sin_h)
+                if u0 < p_rows and pa >= -2.0:  # (not NaN: the agent on the bait's centre)
+                    col = min(np.uint64((pa + 2.0) * p_cq), np.uint64(p_cols - 1))
+                    prow = np.int64(ptab[np.uint64(u0), col])
+            # ---- observe (the world: docs/model.md §3), unless a shortcut found the row
+            if not clear and prow < 0:
                 W.observe(world, centres, n_areas, px, py, ph, x)
             # ---- value store: observation x -> row (docs/model.md §5)
             # (written out, not a function: numba wraps an inlined call in reference-count
             # updates of the arrays it is handed, which cost 3 x a Model I turn here; the
             # lookup of each store kind is one branch: add a kind as a branch)
             created = False
-            nrow = -1
+            nrow = prow
             if rot_m > 0:
                 nrow = lattice_cell(x[0], x[1], ra, rb, rt0, rt1, rot_m, r_margin)
             if nrow >= 0:
-                pass  # the turned lattice's cell, certified
+                pass  # the table's site, or the turned lattice's cell, certified
             elif kind == KIND_LATTICE or kind == KIND_QBLOCK or (kind == KIND_SITES and clear):
                 # lattice cell, dim 0 fastest; truncation equals floor here (negative values
                 # clamp to 0 either way); a VQE set that forms a lattice numbers its sites so

@@ -15,6 +15,7 @@ from vqe.kernels.stores import (
     KIND_QBLOCK,
     KIND_RADIUS,
     KIND_SITES,
+    DERIVED_FIELDS,
     PARAMS_NBYTES,
     RadiusParams,
     RowParams,
@@ -177,7 +178,7 @@ def _nbytes_with(st: StoreArrays, lengths: dict[str, int]) -> int:
     """Bytes of the store's arrays once those named in ``lengths`` have that many rows."""
     total = PARAMS_NBYTES.get(type(st.params), 0)
     for name, arr in st._asdict().items():
-        if isinstance(arr, np.ndarray):
+        if isinstance(arr, np.ndarray) and name not in DERIVED_FIELDS:
             rows = lengths.get(name)
             total += arr.nbytes if rows is None else rows * arr.itemsize * int(
                 np.prod(arr.shape[1:]))
@@ -219,9 +220,11 @@ def n_states(st: StoreArrays) -> int:
 
 def store_nbytes(st: StoreArrays) -> int:
     """Bytes held by the store's arrays (allocated, not just used), and its parameters as the
-    float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``)."""
+    float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``); the lookup's derived aids
+    (``vqe.kernels.stores.DERIVED_FIELDS``: Model I's polar table) are not counted."""
     return PARAMS_NBYTES.get(type(st.params), 0) + int(
-        sum(v.nbytes for v in st if isinstance(v, np.ndarray)))
+        sum(v.nbytes for k, v in st._asdict().items()
+            if isinstance(v, np.ndarray) and k not in DERIVED_FIELDS))
 
 
 def cell_centres(st: StoreArrays, rows: np.ndarray) -> np.ndarray:

@@ -107,6 +107,15 @@ def obs_bounds(p: Params, geo: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros(dim), np.ones(dim)
 
 
+def distance_bound(p: Params, geo: np.ndarray) -> float:
+    """The largest distance coordinate x0 (|d| / norm) an observation can take: from a corner
+    of the arena to the farthest bait centre (Model I's moving bait: anywhere on its circle)."""
+    reach = float(np.max(np.hypot(geo[:, 0], geo[:, 1]))) if geo.shape[0] else 0.0
+    if p.moving:
+        reach = max(reach, p.moving_radius)
+    return (reach + p.arena * math.sqrt(2.0)) / p.norm
+
+
 # ---------------------------------------------------------------- compiled, inlined
 @njit(cache=True, inline="always")
 def mod360(v):
