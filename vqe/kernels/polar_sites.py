@@ -40,8 +40,8 @@ from numba import njit
 
 from vqe.kernels.index import bucket_coord
 
-ROWS_PER_UNIT = 2048  # distance rows per unit of x0 (a power of two: the row is exact)
-COLUMNS = 1024  # pseudo-angle columns over (-2, 2] (a power of two)
+ROWS_PER_UNIT = 1024  # distance rows per unit of x0 (a power of two: the row is exact)
+COLUMNS = 512  # pseudo-angle columns over (-2, 2] (a power of two)
 WIDEN = 1e-9  # observation units added to each side of a bucket's box
 GAP = 1e-12  # squared observation units by which the certified site must be nearer
 MAX_SITES = int(np.iinfo(np.int16).max)  # the table holds int16 rows
