@@ -48,7 +48,11 @@ def tiny(world: str, store: str, policy: str, turns: int = 0, **env) -> RunConfi
 def _case(name, world, store, policy, turns=0, store_fields=None, learner=None, **env):
     cfg = tiny(world, store, policy, turns, **env)
     for k, v in (store_fields or {}).items():
-        setattr(cfg.store, k, v)
+        if k == "adapt":  # a dict of store.adapt fields
+            for a, b in v.items():
+                setattr(cfg.store.adapt, a, b)
+        else:
+            setattr(cfg.store, k, v)
     for k, v in (learner or {}).items():
         setattr(cfg.learner, k, v)
     return name, cfg
@@ -144,6 +148,18 @@ def cases() -> list[tuple[str, RunConfig]]:
          {"alpha": 0.5, "gamma": 0.5, "epsilon": 0.05, "q_init": 1.0}, {}),
         ("model1-qblock-roulette-qinit", "model1", "qblock", "roulette", 0, None,
          {"q_init": 0.5}, {}),
+        # Model I's irregular sets run long enough untraced for the polar sites table
+        # (vqe.kernels.polar_sites; TrialRunner.table_min_turns): hashed on main before it
+        ("model1-vqe-egreedy-jittered-table", "model1", "vqe", "egreedy", 12_000,
+         {"n": 13, "noise": 0.03}, None, {}),
+        ("model1-vqe-softmax-random-table", "model1", "vqe", "softmax", 12_000,
+         {"arrangement": "random", "n": 10}, None, {"random_step": True}),
+        ("model1-vqe-egreedy-jittered-moving-table", "model1", "vqe", "egreedy", 12_000,
+         {"n": 20, "noise": 0.01}, None, {"moving": True, "moving_period": 3000}),
+        ("model1-integration-egreedy-table", "model1", "integration", "egreedy", 12_000,
+         {"adapt": {"merge_target": 16}}, None, {"random_step": True}),
+        ("model1-addition-roulette-moving-table", "model1", "addition", "roulette", 12_000,
+         None, None, {"moving": True}),
     ]
     for name, w, s, p, turns, store_fields, learner, env in extra:
         out.append(_case(name, w, s, p, turns, store_fields, learner, **env))
