@@ -28,7 +28,7 @@ from vqe.config import RunConfig
 from vqe.episodes import EPISODE_EXTRAS
 from vqe.kernels import episodic as loop
 from vqe.kernels.rng import fill_uniform
-from vqe.kernels.stores import param_vector
+from vqe.kernels.stores import DERIVED_FIELDS, param_vector
 from vqe.result import TrialResult
 from vqe.rng import splitmix64_state
 from vqe.seeding import STREAM_ENV, STREAM_KERNEL, setup_rng, stream_seed, trial_seed
@@ -90,8 +90,10 @@ class ClassicRunner:
         return int(f.nbytes + i.nbytes)
 
     def _store_args(self) -> tuple:
-        """The store's arrays as the loop takes them (its parameters as a float vector)."""
-        return tuple(self.store._replace(params=param_vector(self.store.params)))
+        """The store's arrays as the loop takes them (its parameters as a float vector; not
+        the lookup aids of vqe.kernels.stores.DERIVED_FIELDS)."""
+        st = self.store._replace(params=param_vector(self.store.params))
+        return tuple(v for k, v in st._asdict().items() if k not in DERIVED_FIELDS)
 
     def call(self, end: int) -> int:
         """One loop call towards episode ``end``; returns the steps it ran (it stops early

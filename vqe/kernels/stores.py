@@ -48,10 +48,10 @@ class StoreArrays(NamedTuple):
     cstart (n_buckets + 1,), cand: each bucket's list of sites (KIND_SITES: candidates, CSR;
     KIND_RADIUS: sites within the radius, in segments); fill (n_buckets + 1,): KIND_RADIUS's
     list lengths, then the longest (``vqe.kernels.index``).
-    params: the kind's parameter record, RowParams or (KIND_RADIUS) RadiusParams.
     ptab: (R, C) int16, a 2-D VQE set's site by (distance, pseudo-angle) for Model I's
     untraced turns (``vqe.kernels.polar_sites``), or (0, 0): an aid to the lookup, derived
     from the sites and their grid, so not counted in ``store_bytes``.
+    params: the kind's parameter record, RowParams or (KIND_RADIUS) RadiusParams.
     """
 
     kind: int
@@ -74,8 +74,8 @@ class StoreArrays(NamedTuple):
     cstart: np.ndarray
     cand: np.ndarray
     fill: np.ndarray
-    params: RowParams | RadiusParams
     ptab: np.ndarray
+    params: RowParams | RadiusParams
 
 
 # fields that are not the store's data but derived aids to its lookup: store_nbytes leaves
@@ -126,8 +126,8 @@ def empty_fields(dim: int, n_actions: int) -> dict:
         stage=np.zeros(0, dtype=np.int16), glo=np.zeros(dim), gh=np.ones(dim),
         ginv=np.ones(dim), gdims=np.ones(dim, dtype=np.int64),
         gstride=np.ones(dim, dtype=np.int64), cstart=np.zeros(2, dtype=np.int64), cand=i1.copy(),
-        fill=np.zeros(1, dtype=np.int64), params=RowParams(0.0),
-        ptab=np.zeros((0, 0), dtype=np.int16),
+        fill=np.zeros(1, dtype=np.int64), ptab=np.zeros((0, 0), dtype=np.int16),
+        params=RowParams(0.0),
     )
 
 
