@@ -17,8 +17,10 @@ four cases run back to back, ``repeats`` times, after a short run of each compil
 each rate is the median over the repeats, and :func:`ratios` divides each adaptive rate by its
 reference's (:func:`paired_ratios`: the median of the rounds' own ratios). The target is a
 ratio >= 0.5. The Model I reference, a lattice, takes the turn loop's polar shortcut
-(``vqe.kernels.polar``); the adaptive trial cannot (its turns are traced, its sets are not
-lattices), and its ratio fell from about 0.58 to 0.33 when the shortcut came (e500c28).
+(``vqe.kernels.polar``); the adaptive trial's traced turns cannot (the trace needs the
+observation), and its ratio fell from about 0.58 to 0.33 when the shortcut came (e500c28);
+once its set stops changing, its untraced turns take the polar sites table
+(``vqe.kernels.polar_sites``).
 Timings are noisy on a shared machine: compare ratios from one call, not rates across calls.
 
 ``python -m benchmarks.adaptive [--episodes 10] [--turns 100000] [--repeats 3] [--clock

@@ -54,18 +54,23 @@ def pseudo_angle(rx, ry):
     return p
 
 
+@njit(cache=True, inline="always")
+def direction_of(p):
+    """A direction (rx, ry) whose :func:`pseudo_angle` is p, in [-2, 2] (|rx| + |ry| = 1)."""
+    if -1.0 <= p <= 1.0:
+        return 1.0 - abs(p), p
+    if p > 1.0:
+        ry = 2.0 - p
+        return ry - 1.0, ry
+    ry = -2.0 - p
+    return -1.0 - ry, ry
+
+
 @njit(cache=True)
 def _cell_at(p, lo1, inv_w1, n):
     """x1's lattice cell (clamped to [0, n - 1]) in the direction of pseudo-angle p."""
     p = min(max(p, -2.0 + 1e-12), 2.0 - 1e-12)
-    if -1.0 <= p <= 1.0:
-        rx, ry = 1.0 - abs(p), p
-    elif p > 1.0:
-        ry = 2.0 - p
-        rx = ry - 1.0
-    else:
-        ry = -2.0 - p
-        rx = -1.0 - ry
+    rx, ry = direction_of(p)
     x1 = (math.atan2(ry, rx) + math.pi) / (2.0 * math.pi)
     return min(max(int(math.floor((x1 - lo1) * inv_w1)), 0), n - 1)
 

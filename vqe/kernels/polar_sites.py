@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from vqe.kernels.index import bucket_coord
+from vqe.kernels.polar import direction_of
 
 ROWS_PER_UNIT = 1024  # distance rows per unit of x0 (a power of two: the row is exact)
 COLUMNS = 512  # pseudo-angle columns over (-2, 2] (a power of two)
@@ -51,18 +52,10 @@ MAX_PAIRS = 1 << 24  # (site, bucket) membership pairs the build may allocate
 @njit(cache=True)
 def x1_edges(columns):
     """(C + 1,) x1 of each pseudo-angle column edge -2 + 4 k / C: (atan2 + pi) / (2 pi) of
-    the direction at that pseudo-angle (``vqe.kernels.polar.pseudo_angle`` inverted)."""
+    the direction at that pseudo-angle (``vqe.kernels.polar.direction_of``)."""
     out = np.empty(columns + 1)
     for k in range(columns + 1):
-        p = -2.0 + 4.0 * k / columns
-        if -1.0 <= p <= 1.0:
-            rx, ry = 1.0 - abs(p), p
-        elif p > 1.0:
-            ry = 2.0 - p
-            rx = ry - 1.0
-        else:
-            ry = -2.0 - p
-            rx = -1.0 - ry
+        rx, ry = direction_of(-2.0 + 4.0 * k / columns)
         out[k] = (math.atan2(ry, rx) + math.pi) / (2.0 * math.pi)
     out[0], out[columns] = 0.0, 1.0
     return out
