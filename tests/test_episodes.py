@@ -206,8 +206,9 @@ def test_the_agent_refuses_what_it_cannot_run():
         Agent(box, spaces.Discrete(2))
     with pytest.raises(ValueError, match="action_space"):
         Agent(spaces.Box(0, 1, shape=(2,)), spaces.Box(0, 1, shape=(1,)))
-    with pytest.raises(ConfigError, match="store=addition"):
-        Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), store="addition")
+    with pytest.raises(ConfigError, match="store.adapt.vote='best'"):
+        Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), store="addition",
+              adapt={"vote": "best"})
     with pytest.raises(ConfigError, match="learner.epsilon"):
         Agent(spaces.Box(0, 1, shape=(2,)), spaces.Discrete(2), learner={"epsilon": 2.0})
     agent = Agent(box, spaces.Discrete(2), obs_low=[-1, -1], obs_high=[1, 1], store="tiles")
@@ -232,9 +233,7 @@ def test_composition_refuses_a_task_that_cannot_run(over, message):
 
 
 def test_stores_and_policies_that_do_not_run_on_tasks_are_refused():
-    for store in ("addition", "integration"):
-        with pytest.raises(ConfigError, match=f"store={store}: not available on the episodic"):
-            validate(RunConfig(env=EnvConfig(name="cartpole"), store=StoreConfig(name=store)))
+    # (the adaptive stores run on tasks: tests/test_adapt_tasks.py)
     with pytest.raises(ConfigError, match="learner.policy"):
         validate(RunConfig(env=EnvConfig(name="acrobot"),
                            learner=LearnerConfig(policy="softmax")))
