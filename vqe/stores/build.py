@@ -11,11 +11,11 @@ import numpy as np
 from vqe.kernels.index import LIST_SLACK, MIN_SEGMENT, compact_lists, list_room
 from vqe.kernels.rotated import lattice_size
 from vqe.kernels.stores import (
+    DERIVED_FIELDS,
     KIND_LATTICE,
     KIND_QBLOCK,
     KIND_RADIUS,
     KIND_SITES,
-    DERIVED_FIELDS,
     PARAMS_NBYTES,
     RadiusParams,
     RowParams,
