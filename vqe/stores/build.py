@@ -11,6 +11,7 @@ import numpy as np
 from vqe.kernels.index import LIST_SLACK, MIN_SEGMENT, compact_lists, list_room
 from vqe.kernels.rotated import lattice_size
 from vqe.kernels.stores import (
+    DERIVED_FIELDS,
     KIND_LATTICE,
     KIND_QBLOCK,
     KIND_RADIUS,
@@ -177,7 +178,7 @@ def _nbytes_with(st: StoreArrays, lengths: dict[str, int]) -> int:
     """Bytes of the store's arrays once those named in ``lengths`` have that many rows."""
     total = PARAMS_NBYTES.get(type(st.params), 0)
     for name, arr in st._asdict().items():
-        if isinstance(arr, np.ndarray):
+        if isinstance(arr, np.ndarray) and name not in DERIVED_FIELDS:
             rows = lengths.get(name)
             total += arr.nbytes if rows is None else rows * arr.itemsize * int(
                 np.prod(arr.shape[1:]))
@@ -219,9 +220,11 @@ def n_states(st: StoreArrays) -> int:
 
 def store_nbytes(st: StoreArrays) -> int:
     """Bytes held by the store's arrays (allocated, not just used), and its parameters as the
-    float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``)."""
+    float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``); the lookup's derived aids
+    (``vqe.kernels.stores.DERIVED_FIELDS``: Model I's polar table) are not counted."""
     return PARAMS_NBYTES.get(type(st.params), 0) + int(
-        sum(v.nbytes for v in st if isinstance(v, np.ndarray)))
+        sum(v.nbytes for k, v in st._asdict().items()
+            if isinstance(v, np.ndarray) and k not in DERIVED_FIELDS))
 
 
 def cell_centres(st: StoreArrays, rows: np.ndarray) -> np.ndarray:
