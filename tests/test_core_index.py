@@ -84,6 +84,48 @@ def test_compiled_candidate_lists_equal_the_k_d_tree_build():
 
 
 
+def test_large_sets_bucket_build_equals_the_k_d_tree_build(monkeypatch):
+    """Sets above SCAN_MAX_PAIRS (a 10^5-site set in 4-D) are built by binning the sites into
+    the grid's buckets (vqe.stores.index._lists_by_buckets); the arrays are the k-d tree
+    build's exactly: uniform, rounded (ties), duplicated, lattice and turned sets in 1-4 D, at
+    three bucket widths, and through candidate_lists once the scan's limit is lowered."""
+    from vqe.nn.sites import make_sites
+    from vqe.stores import index
+    from vqe.stores.index import (
+        _lists_by_buckets,
+        bounding_box,
+        candidate_lists,
+        candidate_lists_reference,
+        grid_spec,
+        spacing_cell,
+    )
+
+    rng = np.random.default_rng(5)
+    cases = [lattice_sites(13, LO, HI), rotate_sites(lattice_sites(12, LO, HI), 30.0,
+                                                     np.zeros(2))]
+    for dim in (1, 2, 3, 4):
+        for n in (1, 2, 9, 200):
+            cases.append(rng.random((n, dim)))
+            cases.append(np.round(rng.random((n, dim)) * 4) / 4)  # ties
+            cases.append(np.vstack([rng.random((n // 2 + 1, dim))] * 2))  # duplicates
+        for arr in ("lattice", "rotated", "jittered"):
+            cases.append(make_sites(arr, 300, dim, rng))
+    for sites in cases:
+        dim = sites.shape[1]
+        glo, ghi = bounding_box(sites, -np.ones(dim) if sites.min() < 0 else np.zeros(dim),
+                                np.ones(dim))
+        for scale in (0.5, 1.0, 3.0):
+            g = grid_spec(glo, ghi, scale * spacing_cell(len(sites), glo, ghi) / 4.0 ** (1 / dim))
+            want = candidate_lists_reference(sites, g)
+            for a, b in zip(_lists_by_buckets(sites, g), want, strict=True):
+                assert a.dtype == b.dtype and np.array_equal(a, b)
+    monkeypatch.setattr(index, "SCAN_MAX_PAIRS", 0)
+    sites = rng.random((300, 3))
+    g = grid_spec(np.zeros(3), np.ones(3), 0.1)
+    for a, b in zip(candidate_lists(sites, g), candidate_lists_reference(sites, g), strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_candidate_lists_drop_sites_the_centre_site_dominates():
     """A hand-worked 1-D grid of four buckets on [0, 1]: a site within the distance bound is
     dropped when the site nearest the bucket's centre is nearer on the whole bucket, kept when

@@ -100,8 +100,10 @@ def candidate_lists(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
     """
     sites = np.ascontiguousarray(sites, dtype=np.float64)
     count, dim = sites.shape
-    if count == 0 or dim > GRID_MAX_DIM or g.n_buckets * count > SCAN_MAX_PAIRS:
+    if count == 0 or dim > GRID_MAX_DIM:
         return candidate_lists_reference(sites, g, chunk)
+    if g.n_buckets * count > SCAN_MAX_PAIRS:
+        return _lists_by_buckets(sites, g, chunk)
     return _lists_after_ties(sites, g, _scan_nearest(sites, g.glo, g.gh, g.gdims, g.gstride,
                                                      _TIE))
 
@@ -116,6 +118,121 @@ def _lists_after_ties(sites: np.ndarray, g: GridSpec, nearest: np.ndarray):
         blo = g.glo + ((tied[:, None] // g.gstride) % g.gdims) * g.gh
         _, nearest[tied] = cKDTree(sites).query(blo + 0.5 * g.gh)
     return _scan_lists(sites, g.glo, g.gh, g.gdims, g.gstride, nearest)
+
+
+def _lists_by_buckets(sites: np.ndarray, g: GridSpec, chunk: int = 1 << 16):
+    """:func:`candidate_lists_reference`'s arrays for a large set in few dimensions: the same
+    k-d tree names each bucket centre's nearest site (ties broken as the reference's), then a
+    compiled kernel (:func:`_bucket_lists`) tests only the sites binned in the buckets near
+    each bucket, instead of the reference's ball of candidates filtered in numpy (a 10^5-site
+    set in 4-D: 30-80 s there)."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(sites)
+    nearest = np.empty(g.n_buckets, dtype=np.int64)
+    for start in range(0, g.n_buckets, chunk):
+        b = np.arange(start, min(start + chunk, g.n_buckets), dtype=np.int64)
+        blo = g.glo + ((b[:, None] // g.gstride) % g.gdims) * g.gh
+        _, nearest[b] = tree.query(blo + 0.5 * g.gh)
+    return _bucket_lists(sites, g.glo, g.gh, g.ginv, g.gdims, g.gstride, nearest)
+
+
+@njit(cache=True)
+def _bucket_lists(sites, glo, gh, ginv, gdims, gstride, nearest):
+    """The reference's lists given each bucket's nearest site (:func:`_scan_lists`'s exact
+    test, operation for operation), with the sites binned into the grid's own buckets. A site
+    can pass bucket b's test only if each coordinate lies within sqrt(bound) of b's box, so
+    only the buckets of that box are visited, by rows along dimension 0 (whose sites are
+    contiguous in the binned order), a row only when its bucket in the other dimensions can be
+    that near; the distances are widened by a relative 1e-9 of a bucket, far above the binning's
+    rounding. Each list is sorted into increasing order."""
+    n, dim = sites.shape
+    nb = nearest.shape[0]
+    home = np.empty(n, np.int64)  # bin the sites (counting sort: increasing index in a bucket)
+    for i in range(n):
+        h = 0
+        for d in range(dim):
+            k = int(np.floor((sites[i, d] - glo[d]) * ginv[d]))
+            h += min(max(k, 0), gdims[d] - 1) * gstride[d]
+        home[i] = h
+    bstart = np.zeros(nb + 1, np.int64)
+    for i in range(n):
+        bstart[home[i] + 1] += 1
+    for b in range(nb):
+        bstart[b + 1] += bstart[b]
+    fill = bstart[:-1].copy()
+    binned = np.empty(n, np.int64)
+    for i in range(n):
+        binned[fill[home[i]]] = i
+        fill[home[i]] += 1
+    near = np.empty((n, dim))  # the sites in binned order: the scans read them in sequence
+    for r in range(n):
+        for d in range(dim):
+            near[r, d] = sites[binned[r], d]
+    blo, bhi = np.empty(dim), np.empty(dim)
+    kb = np.empty(dim, np.int64)
+    klo, khi, k = np.empty(dim, np.int64), np.empty(dim, np.int64), np.empty(dim, np.int64)
+    cstart = np.zeros(nb + 1, np.int64)
+    cand = np.empty(max(16, 8 * nb), np.int64)
+    m = 0
+    for b in range(nb):
+        _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
+        c = nearest[b]
+        u = 0.0
+        for d in range(dim):
+            t = max(abs(sites[c, d] - blo[d]), abs(sites[c, d] - bhi[d]))
+            u += t * t
+        cf = u
+        ub = u * (1.0 + 1e-9) + 1e-300
+        reach = np.sqrt(ub)
+        for d in range(dim):
+            kb[d] = (b // gstride[d]) % gdims[d]
+            slack = reach + 1e-9 * gh[d]
+            klo[d] = max(int(np.floor((blo[d] - slack - glo[d]) * ginv[d])), 0)
+            khi[d] = min(int(np.floor((bhi[d] + slack - glo[d]) * ginv[d])), gdims[d] - 1)
+            k[d] = klo[d]
+        m0 = m
+        while True:
+            # a lower bound of the distance from b's box to a site binned in row k[1:]
+            low = 0.0
+            for d in range(1, dim):
+                off = abs(k[d] - kb[d]) - 1
+                if off > 0:
+                    t = off * gh[d] * (1.0 - 1e-9)
+                    low += t * t
+            if low <= ub:
+                h = 0
+                for d in range(1, dim):
+                    h += k[d] * gstride[d]
+                # dimension 0 within what the row leaves of the bound (widened likewise)
+                rest = np.sqrt(max(ub - low, 0.0) + 1e-9 * ub) + 1e-9 * gh[0]
+                r0 = max(int(np.floor((blo[0] - rest - glo[0]) * ginv[0])), klo[0])
+                r1 = min(int(np.floor((bhi[0] + rest - glo[0]) * ginv[0])), khi[0])
+                for r in range(bstart[h + r0], bstart[h + r1 + 1]):
+                    s = 0.0
+                    for d in range(dim):
+                        t = max(max(blo[d] - near[r, d], near[r, d] - bhi[d]), 0.0)
+                        s += t * t
+                    if s <= ub and not _dominated_by(near, r, sites, c, blo, bhi, cf):
+                        i = binned[r]
+                        if m == cand.shape[0]:
+                            grown = np.empty(2 * m, np.int64)
+                            grown[:m] = cand
+                            cand = grown
+                        cand[m] = i
+                        m += 1
+            d = 1  # the next row of the box klo..khi in dimensions 1, 2, ...
+            while d < dim:
+                k[d] += 1
+                if k[d] <= khi[d]:
+                    break
+                k[d] = klo[d]
+                d += 1
+            if d >= dim:
+                break
+        cand[m0:m] = np.sort(cand[m0:m])
+        cstart[b + 1] = m
+    return cstart, cand[:m].copy()
 
 
 @njit(cache=True)
@@ -186,6 +303,21 @@ def _dominated(sites, i, c, blo, bhi, c_far):
         x = bhi[d] if w >= 0.0 else blo[d]
         gap += w * (2.0 * x - sites[i, d] - sites[c, d])
         t = max(abs(sites[i, d] - blo[d]), abs(sites[i, d] - bhi[d]))
+        far += t * t
+    return gap + _DOMINANCE * (far + c_far) < 0.0
+
+
+@njit(cache=True, inline="always")
+def _dominated_by(xs, r, sites, c, blo, bhi, c_far):
+    """:func:`_dominated` for the site held in row r of xs (a copy of its coordinates), the
+    same operations in the same order."""
+    gap = 0.0
+    far = 0.0
+    for d in range(blo.shape[0]):
+        w = xs[r, d] - sites[c, d]
+        x = bhi[d] if w >= 0.0 else blo[d]
+        gap += w * (2.0 * x - xs[r, d] - sites[c, d])
+        t = max(abs(xs[r, d] - blo[d]), abs(xs[r, d] - bhi[d]))
         far += t * t
     return gap + _DOMINANCE * (far + c_far) < 0.0
 
