@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vqe.config import ConfigError
-from vqe.nn.bench import COLUMNS, _timed, run_point
+from vqe.nn.bench import COLUMNS, _timed, run_point, settled
 from vqe.nn.config import NNConfig, validate_nn
 from vqe.nn.memory import ForkServer, measure_build_rss
 
@@ -23,6 +23,65 @@ def test_min_of_the_runs_and_the_same_stopping_rule():
     assert (best, out, runs) == (1.5, 4, 4)
     ticks = iter([0.0, 5.0, 5.0, 7.0])
     assert _timed(lambda: None, 4, 6.0, lambda: next(ticks), min)[::2] == (2.0, 2)  # 7 >= 6
+
+
+def test_the_precision_rule_stops_once_the_minimum_is_reproduced():
+    """nn.precision: the series stops at the first run that brings the two fastest within
+    (1 + precision); 0 is the old rule (every repeat, or the time budget)."""
+    assert not settled([1.0], 0.05) and not settled([1.0, 1.0], 0.0)
+    assert settled([1.0, 1.05], 0.05) and settled([1.05, 1.0], 0.05)
+    assert not settled([1.0, 1.06], 0.05) and settled([1.3, 1.0, 1.04], 0.05)
+    ticks = iter([0.0, 5.0, 5.0, 7.0, 7.0, 9.125, 9.125, 10.5])  # runs of 5, 2, 2.125, 1.375 s
+    # 2.125 <= 2 * 1.0625 after the third run
+    assert _timed(lambda: None, 4, 0.0, lambda: next(ticks), min, 0.0625)[::2] == (2.0, 3)
+    ticks = iter([0.0, 5.0, 5.0, 7.0, 7.0, 9.125, 9.125, 10.5])
+    assert _timed(lambda: None, 4, 0.0, lambda: next(ticks), min, 0.04)[::2] == (1.375, 4)
+    ticks = iter([0.0, 5.0, 5.0, 7.0, 7.0, 9.125, 9.125, 10.5])
+    assert _timed(lambda: None, 4, 6.0, lambda: next(ticks), min, 0.5)[::2] == (2.0, 2)
+
+
+def test_the_precision_rule_changes_only_the_timing_columns():
+    base = {"method": "lsh", "arrangement": "uniform", "n_sites": 400, "dims": 6,
+            "queries": 40, "repeats": 4, "protocol": "min"}
+    old = run_point({"nn": base, "seed": 3}, trial=0)
+    new = run_point({"nn": {**base, "precision": 0.5}, "seed": 3}, trial=0)
+    assert new.status[0] == "ok" and 2 <= new.repeats[0] <= 4
+    keep = [*TIMING, "repeats"]
+    assert old.drop(columns=keep).equals(new.drop(columns=keep))
+    with pytest.raises(ConfigError, match="nn.precision"):
+        validate_nn(NNConfig(precision=1.0))
+
+
+def test_large_site_sets_are_kept_on_disk_byte_for_byte(tmp_path, monkeypatch):
+    """A radius set is written once (vqe.nn.bench.site_cache_dir) and loaded by the next
+    process as the same bytes; a file that does not hold the set is made again (and
+    replaced); VQE_NN_SITE_CACHE empty: no file."""
+    from vqe.nn import bench
+    from vqe.nn.sites import make_sites
+
+    monkeypatch.setenv("VQE_NN_SITE_CACHE", str(tmp_path))
+    monkeypatch.setattr(bench, "DISK_MIN_VALUES", 0)
+    nn = NNConfig(arrangement="radius", n_sites=300, dims=3)
+    want = make_sites("radius", 300, 3, np.random.default_rng(np.random.SeedSequence(9)))
+    bench.clear_caches()
+    first = bench.point_sites(nn, 9)
+    (path,) = tmp_path.glob("radius-300x3-*.npy")
+    bench.clear_caches()  # the next worker: from the file
+    monkeypatch.setattr(bench, "make_sites", None)  # would fail if called
+    again = bench.point_sites(nn, 9)
+    assert first.tobytes() == want.tobytes() == again.tobytes()
+    np.save(path, want[:10])  # not the set: made again
+    monkeypatch.undo()
+    monkeypatch.setenv("VQE_NN_SITE_CACHE", str(tmp_path))
+    monkeypatch.setattr(bench, "DISK_MIN_VALUES", 0)
+    bench.clear_caches()
+    assert bench.point_sites(nn, 9).tobytes() == want.tobytes()
+    assert np.load(path).shape == (300, 3)
+    monkeypatch.setenv("VQE_NN_SITE_CACHE", "")
+    bench.clear_caches()
+    assert bench.point_sites(nn, 10).shape == (300, 3)
+    assert len(list(tmp_path.glob("*.npy"))) == 1
+    bench.clear_caches()
 
 
 def test_the_protocols_measure_the_same_answers():

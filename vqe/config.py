@@ -181,6 +181,10 @@ class NNConfig:
     # fresh child process) | min (minimum CPU time of the runs, resident memory in a child
     # forked from a warm per-worker server)
     protocol: str = "median"
+    # the precision rule (docs/nn.md, "Timing protocol"): a series of builds or query batches
+    # also stops once its two fastest runs agree within this relative gap (0 = off: up to
+    # `repeats` runs, or `time_budget`)
+    precision: float = 0.0
 
 
 NN_METHODS = ("brute", "kdtree", "grid", "lsh", "ann")

@@ -367,6 +367,7 @@ def validate_nn(nn: NNConfig) -> NNConfig:
     for key in ("time_budget", "jitter", "ann_eps", "rss_trials"):
         _check(getattr(nn, key) >= 0, f"nn.{key}", ">= 0", getattr(nn, key))
     _check(nn.grid_cell >= 0.0, "nn.grid_cell", ">= 0 (0 = default)", nn.grid_cell)
+    _check(0.0 <= nn.precision < 1.0, "nn.precision", "in [0, 1) (0 = off)", nn.precision)
     for key in ("radius_scale", "step_ratio", "lsh_width"):
         _check(getattr(nn, key) > 0.0, f"nn.{key}", "> 0", getattr(nn, key))
     return nn

@@ -94,11 +94,83 @@ def _nn_and_seed(cfg) -> tuple[NNConfig, int]:
 _CACHED = 4
 
 
+# Site sets that take long to make (a radius set: about a minute at 10^5 sites in 40-D) are
+# also kept on disk, so that the sweep's other worker and later runs load them instead of
+# growing them again (each worker of a sweep meets every trial's set). A file is named by the
+# set's arguments and a digest of the code that makes it (vqe/nn/sites.py, numpy's version);
+# it holds the same array bytes, so the records do not depend on it. VQE_NN_SITE_CACHE: the
+# folder (default: <tmp>/vqe-nn-sites); empty: no disk cache.
+DISK_ARRANGEMENTS = ("radius",)
+DISK_MIN_VALUES = 1 << 17  # n_sites * dims below this: quick to make, not kept on disk
+
+
+def site_cache_dir() -> str:
+    """The disk cache's folder ('' = off): ``$VQE_NN_SITE_CACHE``, else <tmp>/vqe-nn-sites."""
+    import os
+    import tempfile
+
+    return os.environ.get("VQE_NN_SITE_CACHE", os.path.join(tempfile.gettempdir(),
+                                                            "vqe-nn-sites"))
+
+
+@lru_cache(maxsize=1)
+def _code_digest() -> str:
+    import hashlib
+    import inspect
+
+    import vqe.nn.sites as sites_module
+
+    text = inspect.getsource(sites_module) + np.__version__
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _site_file(key: tuple) -> str:
+    import hashlib
+    import os
+
+    folder = site_cache_dir()
+    if not folder or key[0] not in DISK_ARRANGEMENTS or key[1] * key[2] < DISK_MIN_VALUES:
+        return ""
+    name = hashlib.sha256(repr((key, _code_digest())).encode()).hexdigest()[:32]
+    return os.path.join(folder, f"{key[0]}-{key[1]}x{key[2]}-{name}.npy")
+
+
+def _load_sites(path: str, n_sites: int, dims: int) -> np.ndarray | None:
+    try:
+        sites = np.load(path, allow_pickle=False)
+    except (OSError, ValueError):
+        return None
+    ok = sites.shape == (n_sites, dims) and sites.dtype == np.float64
+    return np.ascontiguousarray(sites) if ok else None
+
+
+def _save_sites(path: str, sites: np.ndarray) -> None:
+    """Write atomically (a reader sees the whole file or none); failures only skip the cache."""
+    import os
+
+    tmp = f"{path}.{os.getpid()}.tmp"
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(tmp, "wb") as fh:
+            np.save(fh, sites, allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        try:
+            os.remove(tmp)
+        except OSError:
+            pass
+
+
 @lru_cache(maxsize=_CACHED)
 def _cached_sites(arrangement: str, n_sites: int, dims: int, seed: int,
                   params: tuple) -> np.ndarray:
-    rng = np.random.default_rng(np.random.SeedSequence(seed))
-    sites = make_sites(arrangement, n_sites, dims, rng, **dict(params))
+    path = _site_file((arrangement, n_sites, dims, seed, params))
+    sites = _load_sites(path, n_sites, dims) if path else None
+    if sites is None:
+        rng = np.random.default_rng(np.random.SeedSequence(seed))
+        sites = make_sites(arrangement, n_sites, dims, rng, **dict(params))
+        if path:
+            _save_sites(path, sites)
     sites.flags.writeable = False
     return sites
 
@@ -109,8 +181,9 @@ def _site_key(nn: NNConfig, seed: int) -> tuple:
 
 def point_sites(nn: NNConfig, seed: int) -> np.ndarray:
     """The (read-only) site set of a point: depends on the arrangement, sizes and seed only,
-    so every method of a trial is measured on the same sites. Cached (the radius set takes
-    about a minute at 10^5 sites in 40 dimensions)."""
+    so every method of a trial is measured on the same sites. Cached in the process, and the
+    large radius sets on disk too (``site_cache_dir``: the radius set takes about a minute at
+    10^5 sites in 40 dimensions)."""
     return _cached_sites(*_site_key(nn, seed))
 
 
@@ -138,25 +211,39 @@ def clear_caches() -> None:
     _cached_queries.cache_clear()
 
 
-def _median_time(fn, repeats: int, budget: float = 0.0) -> tuple[float, object, int]:
+def _median_time(fn, repeats: int, budget: float = 0.0,
+                 precision: float = 0.0) -> tuple[float, object, int]:
     """(median seconds, last result, runs) of up to ``repeats`` runs of fn, stopping early
-    once the runs took ``budget`` seconds in all (budget > 0; at least one run)."""
-    return _timed(fn, repeats, budget, time.perf_counter, statistics.median)
+    once the runs took ``budget`` seconds in all (budget > 0; at least one run), or once the
+    two fastest runs agree within a relative ``precision`` (> 0; :func:`settled`)."""
+    return _timed(fn, repeats, budget, time.perf_counter, statistics.median, precision)
 
 
-def _min_cpu_time(fn, repeats: int, budget: float = 0.0) -> tuple[float, object, int]:
+def _min_cpu_time(fn, repeats: int, budget: float = 0.0,
+                  precision: float = 0.0) -> tuple[float, object, int]:
     """(minimum CPU seconds of this process, last result, runs) of up to ``repeats`` runs of
     fn, stopped like :func:`_median_time` (``nn.protocol=min``, docs/nn.md)."""
-    return _timed(fn, repeats, budget, time.process_time, min)
+    return _timed(fn, repeats, budget, time.process_time, min, precision)
 
 
-def _timed(fn, repeats: int, budget: float, clock, summary) -> tuple[float, object, int]:
+def settled(times: list[float], precision: float) -> bool:
+    """The precision rule (``nn.precision`` > 0): at least two runs, and the second fastest
+    within ``(1 + precision)`` times the fastest, so the minimum has been reproduced to that
+    precision (a disturbance only adds time, docs/nn.md "Timing protocol")."""
+    if precision <= 0.0 or len(times) < 2:
+        return False
+    first, second = sorted(times)[:2]
+    return second <= first * (1.0 + precision)
+
+
+def _timed(fn, repeats: int, budget: float, clock, summary,
+           precision: float = 0.0) -> tuple[float, object, int]:
     times, out = [], None
     for _ in range(repeats):
         t0 = clock()
         out = fn()
         times.append(clock() - t0)
-        if 0.0 < budget <= sum(times):
+        if 0.0 < budget <= sum(times) or settled(times, precision):
             break
     return summary(times), out, len(times)
 
@@ -205,10 +292,11 @@ def run_point(cfg, trial: int = 0) -> pd.DataFrame:
         make_method(nn.method, **params).build(sites[:8]).query(queries[:2])  # warm-up (JIT)
         timer = TIMERS[nn.protocol]
         build_s, method, _ = timer(
-            lambda: make_method(nn.method, **params).build(sites), nn.repeats, nn.time_budget)
+            lambda: make_method(nn.method, **params).build(sites), nn.repeats, nn.time_budget,
+            nn.precision)
         answers = []
         query_s, _, runs = timer(lambda: answers.append(method.query(queries)), nn.repeats,
-                                 nn.time_budget)
+                                 nn.time_budget, nn.precision)
         got = answers[0]
         if any(not np.array_equal(got, a) for a in answers[1:]):
             raise RuntimeError("repeated queries gave different answers")
