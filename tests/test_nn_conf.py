@@ -48,5 +48,8 @@ def test_ch3_nn_thesis_budget():
     assert params["nn.n_sites"] == "100,1000,10000,100000"
     assert params["nn.dims"] == "2,4,8,16,24,32,40"
     data = _resolved(cfg)
-    assert data["nn"]["queries"] == 1000 and data["nn"]["repeats"] == 5
+    assert data["nn"]["queries"] == 200 and data["nn"]["repeats"] == 5
     assert data["nn"]["rss_trials"] == 1 and data["trials"] == 3
+    # the precision rule under the min protocol (docs/nn.md, "Timing protocol")
+    assert data["nn"]["protocol"] == "min" and data["nn"]["precision"] == 0.05
+    assert data["nn"]["time_budget"] == 0.25

@@ -22,6 +22,12 @@ from vqe.sweep.driver import plan
 
 THESIS = Path(__file__).resolve().parents[1] / "results" / "thesis"
 THESIS_EXPERIMENTS = tuple(e for e in EXPERIMENTS if e.startswith("ch"))  # the thesis's own
+# Experiments whose thesis row changed after results/thesis was made, until the lead reruns
+# them there: the overrides that give the row the shipped records were made with. ch3_nn's
+# row took the precision rule (issue 17 item 3, docs/nn.md "Timing protocol"); once its
+# records are rerun this entry must go (the test then fails on the new keys until it does).
+SHIPPED_ROWS = {"ch3_nn": ("nn.queries=1000", "nn.time_budget=1.0", "nn.protocol=median",
+                           "nn.precision=0.0")}
 
 
 def fail_if_called(cfg, trial):
@@ -58,7 +64,8 @@ def test_results_thesis_holds_one_rule_2_file_per_point():
     schemas = set()
     for name in THESIS_EXPERIMENTS:
         files = sorted(paths.runs(name).glob("*.parquet"))
-        keys = {p.run_key for p in sweep_points(f"+experiment={name}", "budget=thesis")}
+        keys = {p.run_key for p in sweep_points(f"+experiment={name}", "budget=thesis",
+                                                *SHIPPED_ROWS.get(name, ()))}
         assert {f.stem for f in files} == keys, name  # every point of the sweep, no other
         for f in files:  # the declared schema, or one that lacks only columns declared later
             schema = pq.read_schema(f)

@@ -163,7 +163,7 @@ class NNConfig:
     dims: int = 2  # dimensions of the space (thesis range 2..40)
     queries: int = 1000  # query points timed per repeat
     query_kind: str = "uniform"  # uniform (in the cube) | near (about half a spacing from a site)
-    repeats: int = 5  # timing repeats (at most); the median is reported
+    repeats: int = 5  # timing repeats (at most); the median (or under min the minimum) is reported
     time_budget: float = 0.0  # seconds: repeats stop once their total reaches it (0 = off)
     angle: float = 30.0  # rotated: rotation of each coordinate plane, degrees
     jitter: float = 0.25  # jittered: half-width of the per-coordinate noise, in cell widths

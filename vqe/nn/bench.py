@@ -19,7 +19,8 @@ seed            int     the trial's derived seed (vqe.seeding.trial_seed(seed, t
 trial           int     trial index
 query_kind      str     nn.query_kind
 repeats         int     query batches timed: nn.repeats, or fewer when nn.time_budget > 0
-                        and the batches reached it (builds are timed the same way)
+                        and the batches reached it, or (nn.precision > 0) two of them agreed
+                        within nn.precision (:func:`settled`; builds are timed the same way)
 index_agree     float   fraction of queries whose index equals brute force's (ties -> lowest)
 fallback_frac   float   LSH: fraction of queries with no colliding candidate (else 0);
                         LSH recall of hashing alone = recall - fallback_frac when

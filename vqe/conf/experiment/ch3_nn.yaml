@@ -10,9 +10,11 @@
 # measured in a child process on trial 0 of every point. Timing repeats (at most 5) stop once
 # they took nn.time_budget seconds: a batch of 1000 queries at 10^5 sites in 40-D takes
 # seconds, and five of them would make the grid a day's work. Quick: 5 x 3 x 2 x 2 = 60 points.
-# protocol: median (the records' protocol) or min, the same precision in about half the time
-# (docs/nn.md, "Timing protocol"); a different protocol is a different run key, so switching a
-# budget row to min reruns all of its points.
+# protocol: median (the shipped records' protocol) or min (docs/nn.md, "Timing protocol"). The
+# thesis row takes min with the precision rule (issue 17 item 3): 200 queries, CPU-time minimum
+# of up to 5 runs, a series stopped once two runs agree within 5 % or it took 0.25 s; as
+# precise as the shipped median protocol (docs/nn.md) at about a sixth of the time. A different
+# protocol is a different run key: the thesis row's 1400 points rerun once under it.
 # Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
 experiment: ch3_nn
 budgets:
@@ -20,11 +22,12 @@ budgets:
     episodes: 1
     turns: 1
     trials: 3
-    queries: 1000
+    queries: 200
     repeats: 5
-    time_budget: 1.0
+    time_budget: 0.25
     rss_trials: 1
-    protocol: median
+    protocol: min
+    precision: 0.05
     # the last key varies fastest: the methods of one site set and query kind are adjacent,
     # so a worker reuses the site set and brute force's exact answers (vqe.nn.bench caches)
     grid:
@@ -42,6 +45,7 @@ budgets:
     time_budget: 0.0
     rss_trials: 0
     protocol: median
+    precision: 0.0
     grid:
       nn.arrangement: lattice,radius,uniform
       nn.n_sites: 100,1000
@@ -54,6 +58,7 @@ nn:
   time_budget: ${budgets.${budget.name}.time_budget}
   rss_trials: ${budgets.${budget.name}.rss_trials}
   protocol: ${budgets.${budget.name}.protocol}
+  precision: ${budgets.${budget.name}.precision}
 
 hydra:
   launcher:
