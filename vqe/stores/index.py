@@ -178,12 +178,8 @@ def _bucket_lists(sites, glo, gh, ginv, gdims, gstride, nearest):
     for b in range(nb):
         _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
         c = nearest[b]
-        u = 0.0
-        for d in range(dim):
-            t = max(abs(sites[c, d] - blo[d]), abs(sites[c, d] - bhi[d]))
-            u += t * t
-        cf = u
-        ub = u * (1.0 + 1e-9) + 1e-300
+        cf = _far(sites, c, blo, bhi)
+        ub = cf * (1.0 + 1e-9) + 1e-300
         reach = np.sqrt(ub)
         for d in range(dim):
             kb[d] = (b // gstride[d]) % gdims[d]
@@ -296,21 +292,24 @@ def _dominated(sites, i, c, blo, bhi, c_far):
     so that site i is never the nearest there, nor tied. |x - c|^2 - |x - i|^2 is linear in x;
     its largest value over the box, at the corner x_d = bhi_d where i_d >= c_d, else blo_d, is
     sum((i_d - c_d) * (2 x_d - i_d - c_d)), in increasing d."""
-    gap = 0.0
-    far = 0.0
+    return _dominated_by(sites, i, sites, c, blo, bhi, c_far)
+
+
+@njit(cache=True, inline="always")
+def _far(sites, j, blo, bhi):
+    """Squared distance from site j to the farthest point of the box [blo, bhi]: the sum of
+    max(|s_j - blo|, |s_j - bhi|) ** 2 in increasing d, as the reference's c_far."""
+    u = 0.0
     for d in range(blo.shape[0]):
-        w = sites[i, d] - sites[c, d]
-        x = bhi[d] if w >= 0.0 else blo[d]
-        gap += w * (2.0 * x - sites[i, d] - sites[c, d])
-        t = max(abs(sites[i, d] - blo[d]), abs(sites[i, d] - bhi[d]))
-        far += t * t
-    return gap + _DOMINANCE * (far + c_far) < 0.0
+        t = max(abs(sites[j, d] - blo[d]), abs(sites[j, d] - bhi[d]))
+        u += t * t
+    return u
 
 
 @njit(cache=True, inline="always")
 def _dominated_by(xs, r, sites, c, blo, bhi, c_far):
-    """:func:`_dominated` for the site held in row r of xs (a copy of its coordinates), the
-    same operations in the same order."""
+    """:func:`_dominated` for the site held in row r of xs (xs is sites, or a copy of its
+    rows in another order)."""
     gap = 0.0
     far = 0.0
     for d in range(blo.shape[0]):
@@ -342,11 +341,7 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
     c_far = np.empty(nb)
     for b in range(nb):
         _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
-        j = nearest[b]
-        u = 0.0
-        for d in range(dim):
-            t = max(abs(sites[j, d] - blo[d]), abs(sites[j, d] - bhi[d]))
-            u += t * t
+        u = _far(sites, nearest[b], blo, bhi)
         c_far[b] = u
         bound[b] = u * (1.0 + 1e-9) + 1e-300
     cand = np.empty(nb * n, np.int64)  # room for every pair (untouched beyond the lists)
