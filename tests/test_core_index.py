@@ -124,6 +124,15 @@ def test_large_sets_bucket_build_equals_the_k_d_tree_build(monkeypatch):
     g = grid_spec(np.zeros(3), np.ones(3), 0.1)
     for a, b in zip(candidate_lists(sites, g), candidate_lists_reference(sites, g), strict=True):
         assert np.array_equal(a, b)
+    # and the grid built this way answers as brute force does, ties on a lattice included
+    from vqe.nn.grid import GridIndex
+    from vqe.stores.index import brute_nearest
+
+    for sites in (rng.random((400, 4)), np.round(rng.random((300, 3)) * 4) / 4):
+        dim = sites.shape[1]
+        points = np.vstack([rng.random((500, dim)), np.round(rng.random((200, dim)) * 8) / 8])
+        got = GridIndex(sites, np.zeros(dim), np.ones(dim)).query(points)
+        assert np.array_equal(got, brute_nearest(sites, points))
 
 
 def test_candidate_lists_drop_sites_the_centre_site_dominates():
