@@ -176,7 +176,7 @@ class NNConfig:
     dims: int = 2  # dimensions of the space (thesis range 2..40)
     queries: int = 1000  # query points timed per repeat
     query_kind: str = "uniform"  # uniform (in the cube) | near (about half a spacing from a site)
-    repeats: int = 5  # timing repeats (at most); the median is reported
+    repeats: int = 5  # timing repeats (at most); the median (or under min the minimum) is reported
     time_budget: float = 0.0  # seconds: repeats stop once their total reaches it (0 = off)
     angle: float = 30.0  # rotated: rotation of each coordinate plane, degrees
     jitter: float = 0.25  # jittered: half-width of the per-coordinate noise, in cell widths
@@ -194,6 +194,10 @@ class NNConfig:
     # fresh child process) | min (minimum CPU time of the runs, resident memory in a child
     # forked from a warm per-worker server)
     protocol: str = "median"
+    # the precision rule (docs/nn.md, "Timing protocol"): a series of builds or query batches
+    # also stops once its two fastest runs agree within this relative gap (0 = off: up to
+    # `repeats` runs, or `time_budget`)
+    precision: float = 0.0
 
 
 NN_METHODS = ("brute", "kdtree", "grid", "lsh", "ann")
