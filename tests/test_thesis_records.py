@@ -22,12 +22,9 @@ from vqe.sweep.driver import plan
 
 THESIS = Path(__file__).resolve().parents[1] / "results" / "thesis"
 THESIS_EXPERIMENTS = tuple(e for e in EXPERIMENTS if e.startswith("ch"))  # the thesis's own
-# Experiments whose thesis row changed after results/thesis was made, until the lead reruns
-# them there: the overrides that give the row the shipped records were made with. ch3_nn's
-# row took the precision rule (issue 17 item 3, docs/nn.md "Timing protocol"); once its
-# records are rerun this entry must go (the test then fails on the new keys until it does).
-SHIPPED_ROWS = {"ch3_nn": ("nn.queries=1000", "nn.time_budget=1.0", "nn.protocol=median",
-                           "nn.precision=0.0")}
+# Experiments whose thesis row changed after results/thesis was made, until they are rerun
+# there: the overrides that give the row the shipped records were made with (none now).
+SHIPPED_ROWS: dict[str, tuple[str, ...]] = {}
 
 
 def fail_if_called(cfg, trial):

@@ -14,7 +14,7 @@
 # thesis row takes min with the precision rule (issue 17 item 3): 200 queries, CPU-time minimum
 # of up to 5 runs, a series stopped once two runs agree within 5 % or it took 0.25 s; as
 # precise as the shipped median protocol (docs/nn.md) at about a fifth of the time. A different
-# protocol is a different run key: the thesis row's 1400 points rerun once under it.
+# protocol is a different run key: the thesis row's 1400 points were rerun under it (902 s).
 # Needs the `nn` group in the schema (vqe/nn/config.py: NNConfig).
 experiment: ch3_nn
 budgets:
