@@ -90,8 +90,9 @@ def test_full_is_read_before_quick():
     assert used == "full" and set(sub["budget"]) == {"full"}
 
 
-def test_plot_writes_every_figure(tmp_path):
-    figs = beyond.plot(frame(), tmp_path, results=None)
+@pytest.mark.parametrize("records", [frame, adaptive_frame])
+def test_plot_writes_every_figure(tmp_path, records):
+    figs = beyond.plot(records(), tmp_path, results=None)
     names = sorted(f.name for f in figs)
     assert names == sorted([f"{t}_{k}" for t in beyond.TASKS for k in ("curves", "tradeoff")]
                            + ["mountaincar_partitions"])
