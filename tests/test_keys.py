@@ -146,7 +146,20 @@ def test_points_that_differ_in_a_read_key_have_distinct_keys(name):
         for p in points:
             seen = by_key.setdefault(p.run_key, p.params)
             assert seen == p.params, (p.run_key, set(seen.items()) ^ set(p.params.items()))
-        assert len(by_key) == len(points)  # and no two jobs of the grid are one point
+        if name.startswith("beyond_"):  # the grid repeats a point only in a key its store
+            # does not read: store.n for an adaptive store, store.adapt.grouping for a fixed one
+            for p in points:
+                unread = ("store.n" if p.cfg.store.name in ("addition", "integration")
+                          else "store.adapt.grouping")
+                twins = [q for q in points if q.run_key == p.run_key]
+                assert all(strip(q, unread) == strip(p, unread) for q in twins), p.run_key
+        else:
+            assert len(by_key) == len(points)  # and no two jobs of the grid are one point
+
+
+def strip(point, key: str) -> tuple:
+    """A point's job overrides without ``key``'s."""
+    return tuple(o for o in point.overrides if not o.startswith(f"{key}="))
 
 
 def test_budget_label_is_custom_when_the_sizes_were_overridden():

@@ -310,7 +310,9 @@ def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
     assert len(paths.point_files()) == 4
     for experiment, f in paths.point_files():
         shipped = THESIS / "runs" / experiment / f.name
-        if pq.read_schema(shipped).remove_metadata() == declared():
+        if not shipped.exists():  # ch3_nn's thesis row was rerun under another protocol
+            assert experiment == "ch3_nn", f  # (new keys): this point has no shipped twin
+        elif pq.read_schema(shipped).remove_metadata() == declared():
             assert f.read_bytes() == shipped.read_bytes(), f
         else:  # shipped before columns declared since: the same table once completed, a
             # key the point reads (nn.protocol of ch3_nn) holding its default, as migrate fills
