@@ -46,6 +46,8 @@ from vqe.trial import run_trial
 
 DETERMINISTIC = ["trial", "seed", "episode", "rewards", "wall_hits", "n_states",
                  "store_bytes", "status"]
+# what a rerun of a trial gives again (not its seconds, provenance, or the store's own bytes)
+REPRODUCED = ["trial", "seed", "episode", "rewards", "wall_hits", "n_states", "status"]
 V2_RECORDS = Path(__file__).parent / "data" / "records_v2"
 THESIS = Path(__file__).resolve().parents[1] / "results" / "thesis"
 
@@ -299,8 +301,10 @@ def test_a_stopped_schema_migration_is_finished_by_running_it_again(tmp_path):
 
 def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
     """A copy of records as results/thesis shipped them before schema 3 (one ch3_nn point,
-    the three ch7_integration points: floats in integer extras, NaN extras) comes out byte for
-    byte as the files results/thesis ships now (migrated by this code)."""
+    the three ch7_integration points: floats in integer extras, NaN extras) comes out as the
+    declared schema holding what a fresh run records: results/thesis now ships one `make
+    thesis` run (at c59af4d), whose trials equal these in every value a rerun reproduces
+    (``store_bytes`` aside: the adaptive stores' index changed since)."""
     root = tmp_path / "results"
     shutil.copytree(V2_RECORDS, root)
     before = {f.stem: pq.read_table(f) for f in root.glob("runs/*/*.parquet")}
@@ -313,7 +317,10 @@ def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
         if not shipped.exists():  # ch3_nn's thesis row was rerun under another protocol
             assert experiment == "ch3_nn", f  # (new keys): this point has no shipped twin
         elif pq.read_schema(shipped).remove_metadata() == declared():
-            assert f.read_bytes() == shipped.read_bytes(), f
+            got, ran = read_point(f, f.stem), read_point(shipped, f.stem)
+            assert got.schema.equals(ran.schema, check_metadata=False), f
+            for col in REPRODUCED + [c for c in got.column_names if c.startswith("extra_")]:
+                assert got[col].to_pylist() == ran[col].to_pylist(), (f, col)
         else:  # shipped before columns declared since: the same table once completed, a
             # key the point reads (nn.protocol of ch3_nn) holding its default, as migrate fills
             got, keys = read_point(f, f.stem), config_keys()

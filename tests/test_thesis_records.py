@@ -77,3 +77,21 @@ def test_results_thesis_holds_one_rule_2_file_per_point():
         assert set(ok["snapshot"].to_pylist()) <= {"none"}  # the snapshots are not shipped
     assert len(schemas) == 1  # one schema in every file: every reader reads the folder whole
     assert not (THESIS / "snapshots").exists()
+
+
+def test_results_thesis_ships_the_timings_of_the_one_run_that_made_its_records():
+    """timings.json (vqe.records.timings) of the `make thesis` run behind results/thesis: every
+    thesis experiment's wall seconds, their sum as total_s, under the hour of issue 17; the
+    commit it names is the one every shipped record names."""
+    import json
+
+    timings = json.loads((THESIS / "timings.json").read_text())
+    assert timings["budget"] == "thesis"
+    assert set(timings["experiments"]) == set(THESIS_EXPERIMENTS)
+    assert timings["total_s"] == pytest.approx(sum(timings["experiments"].values()), abs=0.05)
+    assert 0 < timings["total_s"] < 3600
+    commits = set()
+    for name in THESIS_EXPERIMENTS:
+        for f in RecordPaths.of(THESIS).runs(name).glob("*.parquet"):
+            commits |= set(pq.read_table(f, columns=["git_commit"])["git_commit"].to_pylist())
+    assert len(commits) == 1 and commits.pop().startswith(timings["commit"])
