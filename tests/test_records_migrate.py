@@ -342,3 +342,32 @@ def test_shipped_schema_2_records_become_the_shipped_thesis_files(tmp_path):
 def absent_as_none(column: pa.ChunkedArray) -> list:
     """The values as floats, NaN and null both None (schema 2 wrote an absent extra as NaN)."""
     return [None if v is None or v != v else float(v) for v in column.to_pylist()]
+
+
+def test_a_run_shipped_without_its_snapshots_counts_as_recorded(tmp_path, capsys):
+    """``--snapshots-not-kept`` on today's layout (how results/thesis ships a run): a trial
+    whose snapshot file is gone is marked ``none`` and is not rerun; a trial whose snapshot is
+    still on disk keeps ``kept``; every other value and the key metadata stay; a second call
+    changes nothing."""
+    root = tmp_path / "results"
+    point = Point(tiny(5, results_dir=root))
+    run_sweep([point])
+    paths = RecordPaths.of(root)
+    file = paths.point("tiny", point.run_key)
+    before = pq.read_table(file)
+    assert set(before["snapshot"].to_pylist()) == {"kept"}
+    paths.snapshot("tiny", point.run_key, 0).unlink()
+    assert plan([point]) == {point.run_key: [0]}  # a kept snapshot that is gone: rerun
+    assert main([str(root), "--snapshots-not-kept", "--no-tracking"]) == 0
+    assert "1 point files: trials without their snapshot on disk marked snapshot=none" in \
+        capsys.readouterr().out
+    after = pq.read_table(file)
+    marks = dict(zip(after["trial"].to_pylist(), after["snapshot"].to_pylist(), strict=True))
+    assert marks == {0: "none", 1: "kept"}
+    assert after.drop_columns(["snapshot"]).equals(before.drop_columns(["snapshot"]))
+    assert after.schema.metadata == before.schema.metadata
+    assert plan([point]) == {point.run_key: []}
+    assert run_sweep([point], trial_fn=fail_if_called).trials_run == 0
+    data = file.read_bytes()
+    assert main([str(root), "--snapshots-not-kept", "--no-tracking"]) == 0
+    assert file.read_bytes() == data

@@ -32,9 +32,11 @@ again (it is idempotent: a migrated dir has nothing to do).
 
 A rule-1 trial whose snapshot is not on disk is marked ``snapshot=kept`` (lost: the next sweep
 reruns it), or ``none`` with ``--snapshots-not-kept`` (records shipped without their snapshots,
-like results/thesis: they count as recorded). Run it while no sweep writes to the directory.
-The MLflow store, which names the old files, is then rebuilt from the records (the old one is
-moved aside; ``--no-tracking`` leaves it alone).
+like results/thesis: they count as recorded). With that flag, a trial of today's layout marked
+``kept`` whose snapshot file is not on disk is marked ``none`` too
+(:func:`unmark_missing_snapshots`): how a run's records are shipped without its snapshots.
+Run it while no sweep writes to the directory. The MLflow store, which names the old files, is
+then rebuilt from the records (the old one is moved aside; ``--no-tracking`` leaves it alone).
 """
 
 from __future__ import annotations
@@ -516,6 +518,35 @@ def complete_files(results_dir: str | os.PathLike, trial_fn: str | None = None) 
     return done
 
 
+def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
+    """Rewrite, atomically and in place, every point file of today's layout holding a trial
+    marked ``snapshot=kept`` whose snapshot file is not on disk, with that trial marked
+    ``none``: records shipped without their snapshots, whose trials then count as recorded
+    instead of being rerun for the missing file. Everything else in the file, its metadata
+    included, is kept; a trial whose snapshot is on disk keeps its mark. Returns the number
+    of files rewritten."""
+    paths = RecordPaths.of(results_dir)
+    done = 0
+    for experiment, file in paths.point_files():
+        table = pq.read_table(file)
+        meta = table.schema.metadata or {}
+        run_key = meta.get(META_RUN_KEY, file.stem.encode()).decode()
+        missing = {t: not paths.snapshot(experiment, run_key, t).is_file()
+                   for t in set(table["trial"].to_pylist())}
+        marks = table["snapshot"].to_pylist()
+        new = ["none" if m == "kept" and missing[t] else m
+               for m, t in zip(marks, table["trial"].to_pylist(), strict=True)]
+        if new == marks:
+            continue
+        i = table.schema.get_field_index("snapshot")
+        table = table.set_column(i, table.schema.field(i), pa.array(new, pa.string()))
+        write_point(file, table, run_key=run_key, config_json=meta[META_CONFIG].decode(),
+                    key_json=meta[META_KEY].decode(),
+                    swept=json.loads(meta.get(META_SWEPT, b"[]")), temp_dir=paths.temp)
+        done += 1
+    return done
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m vqe.records.migrate",
                                  description=__doc__.split("\n\n")[0])
@@ -540,6 +571,11 @@ def main(argv: list[str] | None = None) -> int:
     filled = complete_files(args.results_dir, args.trial_fn)
     if filled:
         print(f"migrate: {filled} point files completed with the columns declared after them")
+    if args.snapshots_not_kept:
+        unmarked = unmark_missing_snapshots(args.results_dir)
+        if unmarked:
+            print(f"migrate: {unmarked} point files: trials without their snapshot on disk "
+                  f"marked snapshot=none (they count as recorded)")
     store = RecordPaths.of(args.results_dir).mlflow_db
     if report.files and not args.no_tracking and store.exists():
         from vqe.records.rebuild import rebuild_tracking
