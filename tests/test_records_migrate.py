@@ -347,8 +347,8 @@ def absent_as_none(column: pa.ChunkedArray) -> list:
 def test_a_run_shipped_without_its_snapshots_counts_as_recorded(tmp_path, capsys):
     """``--snapshots-not-kept`` on today's layout (how results/thesis ships a run): a trial
     whose snapshot file is gone is marked ``none`` and is not rerun; a trial whose snapshot is
-    still on disk keeps ``kept``; every other value and the key metadata stay; a second call
-    changes nothing."""
+    still on disk keeps ``kept``; every other value and the key metadata stay; an unreadable
+    file is left alone; a second call changes nothing."""
     root = tmp_path / "results"
     point = Point(tiny(5, results_dir=root))
     run_sweep([point])
@@ -358,7 +358,10 @@ def test_a_run_shipped_without_its_snapshots_counts_as_recorded(tmp_path, capsys
     assert set(before["snapshot"].to_pylist()) == {"kept"}
     paths.snapshot("tiny", point.run_key, 0).unlink()
     assert plan([point]) == {point.run_key: [0]}  # a kept snapshot that is gone: rerun
+    junk = file.parent / "0123456789abcdef.parquet"
+    junk.write_bytes(b"junk")  # an unreadable file is left for the sweep to quarantine
     assert main([str(root), "--snapshots-not-kept", "--no-tracking"]) == 0
+    assert junk.read_bytes() == b"junk"
     assert "1 point files: trials without their snapshot on disk marked snapshot=none" in \
         capsys.readouterr().out
     after = pq.read_table(file)

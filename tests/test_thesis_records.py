@@ -82,7 +82,7 @@ def test_results_thesis_holds_one_rule_2_file_per_point():
 def test_results_thesis_ships_the_timings_of_the_one_run_that_made_its_records():
     """timings.json (vqe.records.timings) of the `make thesis` run behind results/thesis: every
     thesis experiment's wall seconds, their sum as total_s, under the hour of issue 17; the
-    commit it names is the one every shipped record names."""
+    commit it names (short) is the one every shipped record names (in full)."""
     import json
 
     timings = json.loads((THESIS / "timings.json").read_text())

@@ -499,7 +499,10 @@ def complete_files(results_dir: str | os.PathLike, trial_fn: str | None = None) 
     want = declared()
     done = 0
     for experiment, file in paths.point_files():
-        schema = pq.read_schema(file)
+        try:
+            schema = pq.read_schema(file)
+        except (OSError, pa.ArrowException):  # unreadable: left for the sweep to quarantine
+            continue
         if schema.equals(want, check_metadata=False):
             continue
         meta = schema.metadata or {}
@@ -523,13 +526,18 @@ def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
     marked ``snapshot=kept`` whose snapshot file is not on disk, with that trial marked
     ``none``: records shipped without their snapshots, whose trials then count as recorded
     instead of being rerun for the missing file. Everything else in the file, its metadata
-    included, is kept; a trial whose snapshot is on disk keeps its mark. Returns the number
-    of files rewritten."""
+    included, is kept; a trial whose snapshot is on disk keeps its mark; an unreadable file is
+    left alone (the sweep quarantines it). Returns the number of files rewritten."""
     paths = RecordPaths.of(results_dir)
     done = 0
     for experiment, file in paths.point_files():
-        table = pq.read_table(file)
+        try:
+            table = pq.read_table(file)
+        except (OSError, pa.ArrowException):  # unreadable: left for the sweep to quarantine
+            continue
         meta = table.schema.metadata or {}
+        if META_CONFIG not in meta or META_KEY not in meta or "snapshot" not in table.schema.names:
+            continue  # not a point file of today's driver
         run_key = meta.get(META_RUN_KEY, file.stem.encode()).decode()
         missing = {t: not paths.snapshot(experiment, run_key, t).is_file()
                    for t in set(table["trial"].to_pylist())}
