@@ -498,11 +498,7 @@ def complete_files(results_dir: str | os.PathLike, trial_fn: str | None = None) 
     paths = RecordPaths.of(results_dir)
     want = declared()
     done = 0
-    for experiment, file in paths.point_files():
-        try:
-            schema = pq.read_schema(file)
-        except (OSError, pa.ArrowException):  # unreadable: left for the sweep to quarantine
-            continue
+    for experiment, file, schema in _readable_points(paths, pq.read_schema):
         if schema.equals(want, check_metadata=False):
             continue
         meta = schema.metadata or {}
@@ -514,11 +510,26 @@ def complete_files(results_dir: str | os.PathLike, trial_fn: str | None = None) 
         table = completed(pq.read_table(file), point.params)
         if not table.schema.equals(want, check_metadata=False):
             continue
-        write_point(file, table, run_key=meta[META_RUN_KEY].decode(),
-                    config_json=meta[META_CONFIG].decode(), key_json=meta[META_KEY].decode(),
-                    swept=json.loads(meta.get(META_SWEPT, b"[]")), temp_dir=paths.temp)
+        _rewrite(paths, file, table, meta)
         done += 1
     return done
+
+
+def _readable_points(paths: RecordPaths, read):
+    """(experiment, file, ``read(file)``) for every point file of today's layout that can be
+    read; an unreadable one is left alone (the sweep quarantines it)."""
+    for experiment, file in paths.point_files():
+        try:
+            yield experiment, file, read(file)
+        except (OSError, pa.ArrowException):
+            continue
+
+
+def _rewrite(paths: RecordPaths, file: Path, table: pa.Table, meta: dict) -> None:
+    """Replace the point file ``file`` by ``table``, with the key metadata ``meta`` it had."""
+    write_point(file, table, run_key=meta[META_RUN_KEY].decode(),
+                config_json=meta[META_CONFIG].decode(), key_json=meta[META_KEY].decode(),
+                swept=json.loads(meta.get(META_SWEPT, b"[]")), temp_dir=paths.temp)
 
 
 def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
@@ -530,15 +541,12 @@ def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
     left alone (the sweep quarantines it). Returns the number of files rewritten."""
     paths = RecordPaths.of(results_dir)
     done = 0
-    for experiment, file in paths.point_files():
-        try:
-            table = pq.read_table(file)
-        except (OSError, pa.ArrowException):  # unreadable: left for the sweep to quarantine
-            continue
+    for experiment, file, table in _readable_points(paths, pq.read_table):
         meta = table.schema.metadata or {}
-        if META_CONFIG not in meta or META_KEY not in meta or "snapshot" not in table.schema.names:
+        if not ({META_RUN_KEY, META_CONFIG, META_KEY} <= set(meta)
+                and "snapshot" in table.schema.names):
             continue  # not a point file of today's driver
-        run_key = meta.get(META_RUN_KEY, file.stem.encode()).decode()
+        run_key = meta[META_RUN_KEY].decode()
         missing = {t: not paths.snapshot(experiment, run_key, t).is_file()
                    for t in set(table["trial"].to_pylist())}
         marks = table["snapshot"].to_pylist()
@@ -547,10 +555,8 @@ def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
         if new == marks:
             continue
         i = table.schema.get_field_index("snapshot")
-        table = table.set_column(i, table.schema.field(i), pa.array(new, pa.string()))
-        write_point(file, table, run_key=run_key, config_json=meta[META_CONFIG].decode(),
-                    key_json=meta[META_KEY].decode(),
-                    swept=json.loads(meta.get(META_SWEPT, b"[]")), temp_dir=paths.temp)
+        _rewrite(paths, file, table.set_column(i, table.schema.field(i),
+                                               pa.array(new, pa.string())), meta)
         done += 1
     return done
 
