@@ -101,6 +101,7 @@ class TrialRunner:
         setup = setup_rng(self.seed)
         self.world = make_world(cfg.env, setup)
         self.store = build_store(cfg, self.world, setup)
+        self._table_tried = None  # the site set a polar table was last tried for
         self.rng = splitmix64_state(stream_seed(self.seed, STREAM_KERNEL))
         lr = cfg.learner
         self.learner = learner_parameters(lr)
@@ -144,7 +145,7 @@ class TrialRunner:
         (not a lattice, nor a turned one: those have their own arithmetic) without one."""
         st, w = self.store, self.world
         if (w.kind != BAITVIEW or w.dim != 2 or st.kind != KIND_SITES or int(st.n[0]) != 0
-                or st.ptab.shape[0] > 0 or getattr(self, "_table_tried", None) is st.sites):
+                or st.ptab.shape[0] > 0 or self._table_tried is st.sites):
             return
         self._table_tried = st.sites  # a set too large for the table is not tried again
         self.store = st._replace(ptab=polar_sites.build(

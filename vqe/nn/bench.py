@@ -146,20 +146,15 @@ def _load_sites(path: str, n_sites: int, dims: int) -> np.ndarray | None:
 
 
 def _save_sites(path: str, sites: np.ndarray) -> None:
-    """Write atomically (a reader sees the whole file or none); failures only skip the cache."""
-    import os
+    """Write atomically (``vqe.records.atomic.replacing``: a reader sees the whole file or
+    none); failures only skip the cache."""
+    from vqe.records.atomic import replacing
 
-    tmp = f"{path}.{os.getpid()}.tmp"
     try:
-        os.makedirs(os.path.dirname(path), exist_ok=True)
-        with open(tmp, "wb") as fh:
+        with replacing(path) as tmp, open(tmp, "wb") as fh:
             np.save(fh, sites, allow_pickle=False)
-        os.replace(tmp, path)
     except OSError:
-        try:
-            os.remove(tmp)
-        except OSError:
-            pass
+        pass
 
 
 @lru_cache(maxsize=_CACHED)

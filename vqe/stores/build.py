@@ -222,9 +222,7 @@ def store_nbytes(st: StoreArrays) -> int:
     """Bytes held by the store's arrays (allocated, not just used), and its parameters as the
     float64 vector they were (``vqe.kernels.stores.PARAMS_NBYTES``); the lookup's derived aids
     (``vqe.kernels.stores.DERIVED_FIELDS``: Model I's polar table) are not counted."""
-    return PARAMS_NBYTES.get(type(st.params), 0) + int(
-        sum(v.nbytes for k, v in st._asdict().items()
-            if isinstance(v, np.ndarray) and k not in DERIVED_FIELDS))
+    return _nbytes_with(st, {})
 
 
 def cell_centres(st: StoreArrays, rows: np.ndarray) -> np.ndarray:
