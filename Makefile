@@ -57,6 +57,20 @@ $(PEERS_STAMP): benchmarks/peers/requirements.txt
 peers: $(PEERS_STAMP) ## MushroomRL and plain gymnasium on MountainCar -> results/peers.json
 	$(PEERS_VENV)/bin/python benchmarks/peers/run.py --out $(RESULTS)/peers.json
 
+# The whole suite on the newest versions pyproject.toml's ranges admit -- what `pip install .`
+# brings today, where the locks pin what CI runs -- in a venv made afresh each time (the newest
+# versions change); their list in .venv-newest/installed.txt (docs/interpretations.md,
+# "Packaging")
+NEWEST_VENV := .venv-newest
+
+test-newest: ## the whole suite on the newest versions the declared ranges admit (own venv)
+	rm -rf $(NEWEST_VENV)
+	$(PY) -m venv $(NEWEST_VENV)
+	$(NEWEST_VENV)/bin/pip install --quiet --upgrade pip
+	$(NEWEST_VENV)/bin/pip install --quiet -e '.[dev]'
+	$(NEWEST_VENV)/bin/pip freeze --exclude-editable > $(NEWEST_VENV)/installed.txt
+	$(NEWEST_VENV)/bin/python -m pytest -q -n $(TEST_WORKERS)
+
 # ---- experiments (docs/sweeps.md): each chapter runs every conf/experiment/ch<N>_*.yaml ----
 UI_PORT ?= 5000
 chapter_ids = $(sort $(basename $(notdir $(wildcard conf/experiment/ch$(1)_*.yaml))))
@@ -136,4 +150,4 @@ clean: ## remove caches (numba, pytest); keeps results
 	rm -rf .numba_cache .pytest_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +
 
-.PHONY: help install test test-fast lint bench peers clean
+.PHONY: help install test test-fast test-newest lint bench peers clean
