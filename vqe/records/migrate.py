@@ -547,11 +547,10 @@ def unmark_missing_snapshots(results_dir: str | os.PathLike) -> int:
                 and "snapshot" in table.schema.names):
             continue  # not a point file of today's driver
         run_key = meta[META_RUN_KEY].decode()
-        missing = {t: not paths.snapshot(experiment, run_key, t).is_file()
-                   for t in set(table["trial"].to_pylist())}
-        marks = table["snapshot"].to_pylist()
+        trials, marks = table["trial"].to_pylist(), table["snapshot"].to_pylist()
+        missing = {t: not paths.snapshot(experiment, run_key, t).is_file() for t in set(trials)}
         new = ["none" if m == "kept" and missing[t] else m
-               for m, t in zip(marks, table["trial"].to_pylist(), strict=True)]
+               for m, t in zip(marks, trials, strict=True)]
         if new == marks:
             continue
         i = table.schema.get_field_index("snapshot")
