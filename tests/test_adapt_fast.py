@@ -10,6 +10,7 @@ import vqe.adapt.runner as adapt_runner
 from vqe.adapt.blocks import BlockVotes, min_pairwise_distance, stv_points
 from vqe.adapt.compiled import MAX_DIM
 from vqe.adapt.compiled.lbg_passes import assign as fast_assign
+from vqe.adapt.compiled.lbg_passes import rms_radius
 from vqe.adapt.compiled.stv_pipe import StvPipe
 from vqe.adapt.controller import AdditionController
 from vqe.adapt.integrate import greedy_at, greedy_at_reference
@@ -221,6 +222,37 @@ def test_lbg_growth_leaves_the_generator_as_the_python_loop(block, monkeypatch):
         assert np.array_equal(a.codebook, b.codebook) and a.iterations == b.iterations
         assert np.array_equal(a.labels, b.labels) and np.array_equal(a.error, b.error)
         assert r1.bit_generator.state == r2.bit_generator.state
+
+
+def test_lbg_rms_radius_is_numpys():
+    """The compiled scale of lbg (the inputs' RMS radius about their mean) is numpy's to the
+    bit: the mean over inputs in order (pairwise when D == 1), the rows' squares in order,
+    their mean pairwise (runs of 8 to 128 and beyond)."""
+    rng = np.random.default_rng(11)
+    for dim in range(1, MAX_DIM + 1):
+        for n in (1, 5, 8, 9, 127, 128, 129, 1000, 4099, 70001):
+            pts = rng.standard_normal((n, dim)) * 10.0 ** rng.uniform(-3, 3) + rng.normal(0, 5)
+            if n % 2:
+                pts = np.round(pts, 1)
+            want = float(np.sqrt(((pts - pts.mean(0)) ** 2).sum(1).mean()))
+            assert rms_radius(pts) == want, (dim, n)
+
+
+@pytest.mark.parametrize("seed", [4, 8, 10])
+def test_lbg_more_qvs_than_inputs(seed):
+    """Groups left empty (a slow step, few iterations) let the QVs outnumber the inputs: the
+    compiled fit's buffers grow, and the result is the twin's."""
+    rng = np.random.default_rng(seed)
+    n, dim = int(rng.integers(2, 7)), int(rng.integers(1, 3))
+    pts = np.round(rng.random((n, dim)) * 3) / 3
+    kw = dict(threshold=float(rng.choice([0.1, 0.5, 2.0])),
+              step=float(rng.choice([1.0, 0.3, 0.05])), max_iter=int(rng.integers(1, 4)))
+    a = lbg(pts, 30, np.random.default_rng(seed), fast=True, **kw)
+    b = lbg(pts, 30, np.random.default_rng(seed), fast=False, **kw)
+    assert a.codebook.shape[0] > n
+    for f in ("codebook", "labels", "error"):
+        assert np.array_equal(getattr(a, f), getattr(b, f)), f
+    assert (a.movement, a.iterations, a.converged) == (b.movement, b.iterations, b.converged)
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3, 7])

@@ -19,10 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .compiled import MAX_DIM
-from .compiled.lbg_passes import assign as fast_assign
-from .compiled.lbg_passes import grow as fast_grow
-from .compiled.lbg_passes import refine as fast_refine
-from .compiled.lbg_passes import split_bounds
+from .compiled.lbg_passes import fit as fast_fit
+from .compiled.lbg_passes import rms_radius
 
 
 @dataclass
@@ -52,33 +50,6 @@ def group_error(points: np.ndarray, codebook: np.ndarray, labels: np.ndarray) ->
     return np.bincount(labels, weights=sq, minlength=codebook.shape[0])
 
 
-class _Bounds:
-    """The inputs' assignment state of the compiled passes (labels, Hamerly's u and l)."""
-
-    def __init__(self, n: int):
-        self.labels = np.zeros(n, np.int64)
-        self.u = np.full(n, np.inf)
-        self.l = np.zeros(n)
-
-
-def _refine(points, codebook, scale, threshold, max_iter, step, bounds):
-    if bounds is not None:
-        codebook, movement, it = fast_refine(points, codebook, scale, threshold, max_iter,
-                                             step, bounds.labels, bounds.u, bounds.l)
-        return codebook, movement, it, movement < threshold
-    return _refine_reference(points, codebook, scale, threshold, max_iter, step)
-
-
-def _assign(points, codebook, bounds):
-    """(labels, error, counts) of a codebook."""
-    if bounds is not None:
-        err, counts = fast_assign(points, codebook, bounds.labels, bounds.u, bounds.l)
-        return bounds.labels.copy(), err, counts
-    labels = nearest(points, codebook)
-    return (labels, group_error(points, codebook, labels),
-            np.bincount(labels, minlength=codebook.shape[0]))
-
-
 def _refine_reference(points, codebook, scale, threshold, max_iter, step):
     """Assign / move until the relative movement is below ``threshold`` (or max_iter)."""
     k = codebook.shape[0]
@@ -100,65 +71,79 @@ def _refine_reference(points, codebook, scale, threshold, max_iter, step):
     return codebook, movement, it, movement < threshold
 
 
-GROW_MAX_DIM = 7  # numpy sums a row of <= 7 terms in order, as the compiled loop does
 GROW_BLOCK = 32  # random directions drawn ahead at first (then twice as many each time)
 
 
-def _grow(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng, bounds):
-    """lbg's growth loop compiled (``vqe.adapt.compiled.lbg_passes.grow``), its random
+def _fit(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng):
+    """lbg after its first draw compiled (``vqe.adapt.compiled.lbg_passes.fit``), the random
     directions drawn ahead in blocks: the generator's state is then set back and advanced by
     the rows used, so the stream is the Python loop's (``standard_normal((m, D))`` draws what m
-    calls of ``standard_normal(D)`` do). Returns what :func:`_grow_reference` does."""
-    dim = points.shape[1]
-    state = rng.bit_generator.state
-    normals = np.zeros((0, dim))
-    norms = np.zeros(0)
-    used, iters, converged, movement = 0, 0, True, None
-    block = max(1, min(k_max - codebook.shape[0], GROW_BLOCK))  # a split adds one QV
+    calls of ``standard_normal(D)`` do). Returns what :func:`_fit_reference` does."""
+    n, dim = points.shape
+    k = codebook.shape[0]
+    cb = np.empty((max(k, min(k_max, n)), dim))  # QVs beyond n need empty groups: rare
+    cb[:k] = codebook
+    labels, u, l = np.zeros(n, np.int64), np.full(n, np.inf), np.zeros(n)
+    block = min(k_max, n) - k  # a split adds one QV (and needs a group of two inputs)
+    state = rng.bit_generator.state if block > 0 else None
+    block = max(1, min(block, GROW_BLOCK))
+    normals, norms = np.zeros((0, dim)), np.zeros(0)
+    used, first, movement, iters, converged = 0, True, np.inf, 0, True
     while True:
-        more = rng.standard_normal((block, dim))
-        normals = np.concatenate([normals, more])
-        # np.linalg.norm of a real vector is sqrt(x.dot(x)); taken so, without its overhead
-        norms = np.concatenate([norms, np.sqrt([r.dot(r) for r in more])])
-        codebook, moved, it, ok, used, again = fast_grow(
-            points, codebook, scale, threshold, max_iter, step, spread, k_max, bounds.labels,
-            bounds.u, bounds.l, normals, norms, used)
-        iters += it
-        converged &= ok
-        if moved >= 0.0:
-            movement = moved
+        if state is not None:
+            more = rng.standard_normal((block, dim))
+            # np.linalg.norm of a real vector is sqrt(x.dot(x)); vecdot takes each row's dot
+            # with the same loop (numpy's DOUBLE_dot), without a Python call per row
+            normals = np.concatenate([normals, more]) if used else more
+            norms = np.concatenate([norms, np.sqrt(np.vecdot(more, more))]) if used else \
+                np.sqrt(np.vecdot(more, more))
+        cb, k, movement, iters, converged, used, again, err = fast_fit(
+            points, cb, k, scale, threshold, max_iter, step, spread, k_max, labels, u, l,
+            normals, norms, used, first, movement, iters, converged)
         if not again:
             break
+        if state is None:  # (only when a split was not expected)
+            state = rng.bit_generator.state
+        first = False
         block *= 2
-    rng.bit_generator.state = state
-    if used:
-        rng.standard_normal((used, dim))
-    return codebook, movement, iters, converged
+    if state is not None:
+        rng.bit_generator.state = state
+        if used:
+            rng.standard_normal((used, dim))
+    return cb[:k].copy(), labels, err, movement, iters, converged
 
 
-def _grow_reference(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng,
-                    bounds):
-    """lbg's growth loop (the reference of :func:`_grow`): while fewer than k_max QVs exist and
-    the group of largest error is spread wider than ``spread``, split its QV in two, displaced
-    in a random direction, and refine. Returns (codebook, movement of the last refine or None,
-    iterations, converged)."""
+def _fit_reference(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng):
+    """lbg after its first draw (the reference of :func:`_fit`): refine, grow, assign.
+    Returns (codebook, labels, error, movement, iterations, converged)."""
+    codebook, movement, iters, converged = _refine_reference(points, codebook, scale,
+                                                             threshold, max_iter, step)
+    codebook, moved, more, ok = _grow_reference(points, codebook, scale, threshold, max_iter,
+                                                step, spread, k_max, rng)
+    labels = nearest(points, codebook)
+    return (codebook, labels, group_error(points, codebook, labels),
+            movement if moved is None else moved, iters + more, converged and ok)
+
+
+def _grow_reference(points, codebook, scale, threshold, max_iter, step, spread, k_max, rng):
+    """lbg's growth loop: while fewer than k_max QVs exist and the group of largest error is
+    spread wider than ``spread``, split its QV in two, displaced in a random direction, and
+    refine. Returns (codebook, movement of the last refine or None, iterations, converged)."""
     movement, iters, converged = None, 0, True
     while codebook.shape[0] < k_max:
-        labels, err, counts = _assign(points, codebook, bounds)
+        labels = nearest(points, codebook)
+        err = group_error(points, codebook, labels)
+        counts = np.bincount(labels, minlength=codebook.shape[0])
         worst = int(np.argmax(err))
         radius = np.sqrt(err[worst] / max(counts[worst], 1))
         if counts[worst] < 2 or radius <= spread:
             break
         u = rng.standard_normal(points.shape[1])
         delta = 0.5 * radius * u / max(np.linalg.norm(u), 1e-300)
-        old = codebook[worst].copy()
         codebook = np.vstack([codebook, codebook[worst] + delta])
         codebook[worst] -= delta
-        if bounds is not None:
-            moved = float(np.sqrt(((codebook[worst] - old) ** 2).sum())) * (1.0 + 1e-9)
-            split_bounds(points, codebook, worst, moved, bounds.labels, bounds.u, bounds.l)
-        codebook, movement, it, ok = _refine(points, codebook, scale, threshold, max_iter,
-                                             step, bounds)
+        codebook, movement, it, ok = _refine_reference(points, codebook, scale, threshold,
+                                                       max_iter, step)
         iters += it
         converged &= ok
     return codebook, movement, iters, converged
@@ -173,8 +158,8 @@ def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: flo
     per refine; step: fraction of the way to the centroid a QV moves per iteration, (0, 1]
     (1 = classical LBG / Lloyd); spread: split while the worst group's RMS radius exceeds this
     (observation units, >= 0); k_init: QVs placed at random input vectors to start (1..k_max);
-    fast: compiled assign / refine passes (vqe.adapt.compiled.lbg_passes; default when D <= 7),
-    else their numpy twins -- the same bytes either way.
+    fast: after the first draw one compiled call (vqe.adapt.compiled.lbg_passes.fit; default
+    when D <= 7), else the numpy twin -- the same bytes either way.
     """
     points = np.ascontiguousarray(points, np.float64)
     fast = points.ndim == 2 and points.shape[1] <= MAX_DIM if fast is None else bool(fast)
@@ -185,18 +170,13 @@ def lbg(points: np.ndarray, k_max: int, rng: np.random.Generator, threshold: flo
         raise ValueError(f"lbg step={step} must be in (0, 1], threshold={threshold} > 0")
     k0 = int(min(max(k_init, 1), k_max, n))
     codebook = points[np.sort(rng.choice(n, k0, replace=False))].copy()
-    scale = float(np.sqrt(((points - points.mean(0)) ** 2).sum(1).mean()))
+    if fast and points.ndim == 2 and points.shape[1] <= MAX_DIM:
+        scale = rms_radius(points)
+    else:
+        scale = float(np.sqrt(((points - points.mean(0)) ** 2).sum(1).mean()))
     if scale == 0.0:  # every input identical: one QV is exact
         return LbgResult(points[:1].copy(), np.zeros(n, np.int64), np.zeros(1), 0.0, 0, True)
-    bounds = _Bounds(n) if fast else None
-    codebook, movement, iters, ok = _refine(points, codebook, scale, threshold, max_iter, step,
-                                            bounds)
-    converged = ok
-    grow = _grow if bounds is not None and points.shape[1] <= GROW_MAX_DIM else _grow_reference
-    codebook, moved, more, conv = grow(points, codebook, scale, threshold, max_iter, step, spread,
-                                       k_max, rng, bounds)
-    movement = movement if moved is None else moved
-    iters += more
-    converged &= conv
-    labels, err, _ = _assign(points, codebook, bounds)
+    fit = _fit if fast else _fit_reference
+    codebook, labels, err, movement, iters, converged = fit(
+        points, codebook, scale, threshold, max_iter, step, spread, k_max, rng)
     return LbgResult(codebook, labels, err, movement, iters, bool(converged))
