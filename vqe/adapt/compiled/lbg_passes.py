@@ -27,7 +27,8 @@ _HI, _LO = 1.0 + 1e-9, 1.0 - 1e-9
 # decide are collected in an index list (branch-free) and scanned by blocks of _BLOCK, QV by QV,
 # the block's inputs side by side in SIMD lanes. (Making u exact first, Hamerly's second chance,
 # costs more than the scans it saves. The 2-D loops are written out: a loop over the dimensions
-# inside a pass over the inputs about doubles the pass's cost.)
+# inside a pass over the inputs about doubles the pass's cost.) The passes are inlined into
+# :func:`fit` by numba (``inline='always'``: about 4 % less time than calls).
 _BLOCK = 64
 
 
@@ -157,7 +158,7 @@ def assign(points, codebook, labels, u, l):
     return err, counts
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _errors(points, cb, k, labels, err):
     """Each group's squared error (err[:k]), summed in input order as ``group_error`` does."""
     n, dim = points.shape
@@ -179,7 +180,7 @@ def _errors(points, cb, k, labels, err):
         err[j] += s
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _sums(points, k, labels, sums, counts):
     """Each group's coordinate sums and count (sums[:k], counts[:k]) over its inputs in input
     order, as ``np.add.at`` / bincount."""
@@ -202,7 +203,7 @@ def _sums(points, k, labels, sums, counts):
             sums[j, d] += points[i, d]
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _labels(points, cb, k, labels, u, l, added, idx, half, pu, pl, buf, best, second, dist,
             bi):
     """The assignment step to QVs cb[:k]; returns whether a label changed. pu, pl (cap,):
@@ -269,7 +270,7 @@ def _labels(points, cb, k, labels, u, l, added, idx, half, pu, pl, buf, best, se
     return _scan(points, cb, k, idx, m, labels, u, l, buf, best, second, dist, bi)
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _scan(points, cb, k, idx, m, labels, u, l, buf, best, second, dist, bi):
     """The twin's full argmin over cb[:k] for the inputs idx[:m] (squared distances summed in
     dimension order; ties -> lowest index): their labels, u (distance to the nearest QV) and l
@@ -282,15 +283,16 @@ def _scan(points, cb, k, idx, m, labels, u, l, buf, best, second, dist, bi):
     changed = False
     for b0 in range(0, m, _BLOCK):
         nb = min(_BLOCK, m - b0)
-        for d in range(dim):
-            for t in range(nb):
-                buf[d, t] = points[idx[b0 + t], d]
         for t in range(nb):
             best[t] = np.inf
             second[t] = np.inf
             bi[t] = 0
         if dim == 2:  # the models' case, written out (0.0 + a + b == a + b: same sums)
             x0, x1 = buf[0], buf[1]
+            for t in range(nb):
+                i = idx[b0 + t]
+                x0[t] = points[i, 0]
+                x1[t] = points[i, 1]
             for j in range(k):
                 c0, c1 = cb[j, 0], cb[j, 1]
                 for t in range(nb):
@@ -302,6 +304,9 @@ def _scan(points, cb, k, idx, m, labels, u, l, buf, best, second, dist, bi):
                     bi[t] = j if s < b else bi[t]
                     best[t] = min(b, s)
         else:
+            for d in range(dim):
+                for t in range(nb):
+                    buf[d, t] = points[idx[b0 + t], d]
             for j in range(k):
                 for t in range(nb):
                     dist[t] = 0.0
@@ -329,7 +334,7 @@ def _scan(points, cb, k, idx, m, labels, u, l, buf, best, second, dist, bi):
     return changed
 
 
-@njit(cache=True)
+@njit(cache=True, inline='always')
 def _refine(points, cb, k, scale, threshold, max_iter, step, labels, u, l, added, idx, half, pu,
             pl, shift, sums, counts, buf, best, second, dist, bi):
     """lbg._refine_reference on QVs cb[:k] (moved in place): assign / move until the relative
