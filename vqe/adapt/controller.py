@@ -392,9 +392,11 @@ class IntegrationController:
         else:
             near1 = nearest_sites(self.probe, new.sites)
         self._probe_near = (new.sites, near1)
-        g0 = np.argmax(np.asarray(cur.q)[near0], axis=1)
-        g1 = np.argmax(new.q[near1], axis=1)
-        return float(np.mean(g0 != g1))
+        # each row's greedy action, then the probe's (the argmax of each probe point's row)
+        g0 = np.argmax(np.asarray(cur.q), axis=1)[near0]
+        g1 = np.argmax(new.q, axis=1)[near1]
+        # the mean of the bools: a count (exact) over the probe size, one division
+        return np.count_nonzero(g0 != g1) / g0.shape[0]
 
     def finished(self, n_sites: int) -> bool:
         """No later chunk can change the site set: addition has stopped for good and the

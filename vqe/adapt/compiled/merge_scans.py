@@ -19,35 +19,43 @@ def nearest_sites(points, sites):
     Sites are swept in order of their first coordinate outward from the point's, until the
     first coordinate's squared gap alone (the first term of every distance sum) exceeds the
     best distance so far: a site beyond cannot be nearer, nor tie."""
-    n, dim = points.shape
-    m = sites.shape[0]
+    n = points.shape[0]
     out = np.zeros(n, np.int64)
-    if m == 0:
+    if sites.shape[0] == 0:
         return out
     order = np.argsort(sites[:, 0], kind="mergesort")
     xs = sites[order, 0]
     for i in range(n):
-        x0 = points[i, 0]
-        best = np.inf
-        bi = m
-        start = np.searchsorted(xs, x0)
-        for side in range(2):
-            r = start if side == 0 else start - 1
-            while 0 <= r < m:
-                j = order[r]
-                diff = x0 - sites[j, 0]
-                s = diff * diff
-                if s > best:
-                    break
-                for d in range(1, dim):
-                    diff = points[i, d] - sites[j, d]
-                    s += diff * diff
-                if s < best or (s == best and j < bi):
-                    best = s
-                    bi = j
-                r = r + 1 if side == 0 else r - 1
-        out[i] = bi
+        out[i] = _swept(points, i, sites, order, xs)
     return out
+
+
+@njit(cache=True, inline="always")
+def _swept(points, i, sites, order, xs):
+    """The nearest site of ``points[i]`` by :func:`nearest_sites`' sweep (``order``: the sites
+    by first coordinate, stably; ``xs``: their first coordinates in that order)."""
+    dim = points.shape[1]
+    m = sites.shape[0]
+    x0 = points[i, 0]
+    best = np.inf
+    bi = m
+    start = np.searchsorted(xs, x0)
+    for side in range(2):
+        r = start if side == 0 else start - 1
+        while 0 <= r < m:
+            j = order[r]
+            diff = x0 - sites[j, 0]
+            s = diff * diff
+            if s > best:
+                break
+            for d in range(1, dim):
+                diff = points[i, d] - sites[j, d]
+                s += diff * diff
+            if s < best or (s == best and j < bi):
+                best = s
+                bi = j
+            r = r + 1 if side == 0 else r - 1
+    return bi
 
 
 @njit(cache=True)
@@ -57,22 +65,23 @@ def nearest_after_merge(points, near, old_to_new, sites, n_rest):
     near: each point's nearest row in the previous set; old_to_new: its row now (-1: merged
     away). A point whose nearest row was kept has it as its nearest kept row (ties: still the
     lowest), so only the merged rows can be nearer (strictly: they come after); any other
-    point is searched in full. Ties -> lowest index, as nearest_sites."""
+    point is searched in full, by :func:`nearest_sites`' sweep. Ties -> lowest index, as
+    nearest_sites."""
     n, dim = points.shape
     m = sites.shape[0]
     out = np.empty(n, np.int64)
+    order = np.argsort(sites[:, 0], kind="mergesort")  # the sweep's order, as nearest_sites
+    xs = sites[order, 0]
     for i in range(n):
         j = old_to_new[near[i]]
-        lo = n_rest
         if j < 0:
-            lo = 0
-            best = np.inf
-        else:
-            best = 0.0
-            for d in range(dim):
-                diff = points[i, d] - sites[j, d]
-                best += diff * diff
-        for r in range(lo, m):
+            out[i] = _swept(points, i, sites, order, xs)
+            continue
+        best = 0.0
+        for d in range(dim):
+            diff = points[i, d] - sites[j, d]
+            best += diff * diff
+        for r in range(n_rest, m):
             s = 0.0
             for d in range(dim):
                 diff = points[i, d] - sites[r, d]
