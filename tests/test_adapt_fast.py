@@ -336,6 +336,60 @@ def test_delaunay_edges_are_the_unique_sorted_rows():
         want = np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
         got = delaunay_edges(sites)
         assert got.dtype == want.dtype and np.array_equal(got, want)
+        assert np.array_equal(delaunay_edges(sites, fast=False), want)
+
+
+def test_simplex_edges_twin_and_brute_force():
+    """The compiled edges of any vertex rows (qhull's int32, repeated pairs, unused
+    vertices, K = 2..4) are the twin's and the brute-force set of pairs, sorted."""
+    from vqe.adapt.compiled.merge_edges import simplex_edges
+    from vqe.adapt.integrate import simplex_edges_reference
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        k = 2 + trial % 3
+        n = int(rng.integers(k, 40))
+        simp = np.array([rng.choice(n, k, replace=False)
+                         for _ in range(int(rng.integers(0, 50)))]).reshape(-1, k)
+        simp = simp.astype(np.int32 if trial % 2 else np.int64)
+        got = simplex_edges(simp, n)
+        want = (simplex_edges_reference(simp, n) if len(simp)
+                else np.zeros((0, 2), np.int64))
+        brute = sorted({(min(a, b), max(a, b)) for row in simp.tolist()
+                        for x, a in enumerate(row) for b in row[x + 1:]})
+        assert got.dtype == np.int64 and got.shape == (len(brute), 2)
+        assert got.tolist() == [list(p) for p in brute]
+        if len(simp):
+            assert np.array_equal(got, want)
+
+
+def test_choose_merges_twin():
+    """The compiled choice of a round's pairs is the twin's: tied lengths (sites on a grid),
+    edges sorted or not, repeated, rows used already, any budget."""
+    from vqe.adapt.compiled.merge_edges import choose_merges
+    from vqe.adapt.integrate import choose_merges_reference, delaunay_edges
+
+    rng = np.random.default_rng(12)
+    for trial in range(120):
+        s, dim = int(rng.integers(2, 60)), 1 + trial % 3
+        sites = np.round(rng.random((s, dim)) * 6) / 6
+        if trial % 3 == 0 and dim == 2 and s > 3:
+            edges = delaunay_edges(sites + rng.random((s, 2)) * 1e-6)
+        else:
+            edges = rng.integers(0, s, (int(rng.integers(0, 3 * s)), 2))
+            if trial % 2:
+                edges = np.unique(np.sort(edges, axis=1), axis=0)
+        greedy = rng.integers(0, 2, s)
+        ok = rng.random(s) < 0.8
+        used = rng.random(s) < 0.1
+        budget = int(rng.integers(0, s))
+        before = used.copy()
+        got = choose_merges(sites, np.ascontiguousarray(edges, np.int64), greedy, ok, used,
+                            budget)
+        want = choose_merges_reference(sites, edges, greedy, ok, used, budget)
+        assert np.array_equal(used, before)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got, want)
 
 
 def test_block_grouping_equals_candidates_select_and_clears():

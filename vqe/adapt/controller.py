@@ -441,7 +441,7 @@ class IntegrationController:
         pairs = merge_pairs(cur.sites, cur.q, cur.origin,
                             self.tracker.stable(turn, self.cfg.merge_stable_turns),
                             self.add.n_added, self.cfg.merge_min_added, self.cfg.merge_target,
-                            edges=self._edges(cur.sites))
+                            edges=self._edges(cur.sites), fast=self.add.fast)
         if len(pairs) == 0:
             return None
         self.add.stage += 1

@@ -25,14 +25,17 @@ from scipy.spatial import Delaunay, QhullError
 from vqe.result import ORIGIN_ADDED, ORIGIN_MERGED
 
 from .compiled import MAX_DIM
+from .compiled.merge_edges import choose_merges, simplex_edges
 from .compiled.merge_scans import nearest_sites
 from .siteset import SiteSet
 
 
-def delaunay_edges(sites: np.ndarray) -> np.ndarray:
+def delaunay_edges(sites: np.ndarray, fast: bool = True) -> np.ndarray:
     """(E, 2) int64 sorted unique pairs i < j of Delaunay neighbours (rows in lexicographic
     order). Fewer than D + 1 sites, or sites in a degenerate (e.g. collinear) position, are
-    joined along their order on the first principal axis."""
+    joined along their order on the first principal axis. fast: the pairs read off qhull's
+    simplices by ``vqe.adapt.compiled.merge_edges.simplex_edges`` (integers: exact in any
+    dimension), else by its twin :func:`simplex_edges_reference`."""
     sites = np.asarray(sites, np.float64)
     s, d = sites.shape
     if s < 2:
@@ -46,10 +49,19 @@ def delaunay_edges(sites: np.ndarray) -> np.ndarray:
         order = np.argsort(sites @ axis, kind="stable")
         pairs = np.sort(np.c_[order[:-1], order[1:]], axis=1)
         return np.unique(pairs, axis=0).astype(np.int64)
+    if fast:
+        return simplex_edges(np.ascontiguousarray(simplices), s)
+    return simplex_edges_reference(simplices, s)
+
+
+def simplex_edges_reference(simplices: np.ndarray, n_sites: int) -> np.ndarray:
+    """(E, 2) int64 unique pairs i < j of vertices sharing a simplex of ``simplices`` (T, K),
+    in lexicographic order (numpy twin of ``vqe.adapt.compiled.merge_edges.simplex_edges``)."""
     k = simplices.shape[1]
     pairs = np.concatenate([simplices[:, [a, b]] for a in range(k) for b in range(a + 1, k)])
     pairs = np.sort(pairs, axis=1).astype(np.int64)
     # unique rows in lexicographic order, as np.unique(pairs, axis=0), by the key i * s + j
+    s = int(n_sites)
     key = np.unique(pairs[:, 0] * s + pairs[:, 1])
     return np.stack([key // s, key % s], axis=1)
 
@@ -86,12 +98,15 @@ class GreedyTracker:
 
 
 def merge_pairs(sites, q, origin, stable, n_added: int, min_added: int, target: int,
-                used: np.ndarray | None = None, edges: np.ndarray | None = None) -> np.ndarray:
+                used: np.ndarray | None = None, edges: np.ndarray | None = None,
+                fast: bool | None = None) -> np.ndarray:
     """(M, 2) pairs of rows to merge in one round, all six conditions applied, in merge order.
 
     stable: (S,) bool condition 4; n_added: VQEs added so far in the trial (condition 6);
     used: (S,) bool rows already merged in this round (condition 5; default none);
     edges: ``delaunay_edges(sites)`` when the caller has it. At most ``len(sites) - target``
+    pairs. fast (default): the choice by ``vqe.adapt.compiled.merge_edges.choose_merges`` where
+    D <= 7, else (False, or D > 7) by its twin :func:`choose_merges_reference` -- the same
     pairs.
     """
     sites = np.asarray(sites, np.float64)
@@ -101,8 +116,23 @@ def merge_pairs(sites, q, origin, stable, n_added: int, min_added: int, target: 
         return np.zeros((0, 2), np.int64)
     greedy = np.argmax(q, axis=1)
     ok = (np.asarray(origin) == ORIGIN_ADDED) & np.asarray(stable, bool)
-    used = np.zeros(s, bool) if used is None else np.asarray(used, bool).copy()
-    e = delaunay_edges(sites) if edges is None else edges
+    used = np.zeros(s, bool) if used is None else np.asarray(used, bool)
+    e = (delaunay_edges(sites, fast is not False) if edges is None
+         else np.asarray(edges, np.int64).reshape(-1, 2))
+    if sites.shape[1] <= MAX_DIM and fast is not False:
+        return choose_merges(np.ascontiguousarray(sites), np.ascontiguousarray(e),
+                             np.ascontiguousarray(greedy, np.int64), np.ascontiguousarray(ok),
+                             np.ascontiguousarray(used), int(budget))
+    return choose_merges_reference(sites, e, greedy, ok, used, budget)
+
+
+def choose_merges_reference(sites, edges, greedy, ok, used, budget: int) -> np.ndarray:
+    """(M, 2) int64 pairs of one round, in merge order (numpy twin of
+    ``vqe.adapt.compiled.merge_edges.choose_merges``): the ``edges`` (E, 2) whose rows are
+    both ``ok`` with one ``greedy`` action, shortest first (ties by row index), each taken when
+    neither of its rows is ``used`` (not written) or taken before, at most ``budget``."""
+    used = np.asarray(used, bool).copy()
+    e = edges
     i, j = e[:, 0], e[:, 1]
     e = e[ok[i] & ok[j] & (greedy[i] == greedy[j])]
     length = np.sqrt(((sites[e[:, 0]] - sites[e[:, 1]]) ** 2).sum(1))

@@ -8,6 +8,8 @@ or per grouping step:
 - :mod:`vqe.adapt.compiled.lbg_passes`: LBG's assignment, refinement and growth loop;
 - :mod:`vqe.adapt.compiled.merge_scans`: the nearest-site scans of the integration method's
   merges;
+- :mod:`vqe.adapt.compiled.merge_edges`: the Delaunay edges of a merge round (from qhull's
+  simplices) and the round's choice of pairs among them;
 - :mod:`vqe.adapt.compiled.chunk_loop`: ``drive``, the chunk loop of an adaptive trial.
 
 Each kernel has a plain-numpy twin in vqe.adapt (blocks, stv, lbg, integrate, runner) that
