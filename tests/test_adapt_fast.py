@@ -177,6 +177,8 @@ def test_nearest_and_min_distance_twins():
         assert np.array_equal(greedy_at(pts, sites, q), greedy_at_reference(pts, sites, q))
         assert min_pairwise_distance(sites, True) == min_pairwise_distance(sites, False)
         assert min_pairwise_distance(sites[:1], True) == np.inf
+        spread = rng.random((int(rng.integers(2, 90)), dim))  # no duplicates: a minimum > 0
+        assert min_pairwise_distance(spread, True) == min_pairwise_distance(spread, False) > 0
 
 
 def _cfg(env, store, episodes, turns, **adapt):

@@ -112,13 +112,13 @@ def block_grouping(count, sums, crossed, threshold, n_actions, existing, radius,
 @njit(cache=True)
 def min_pair_sq(sites):
     """Smallest squared distance between two distinct rows (inf for fewer than two); the
-    squared distances as the twin's broadcast sum."""
+    squared distances as the twin's broadcast sum. Each pair once (row i after row j: the
+    difference of j and i squares to the bits of that of i and j); the minimum is exact in
+    any order."""
     n, dim = sites.shape
     best = np.inf
-    for i in range(n):
-        for j in range(n):
-            if j == i:
-                continue
+    for i in range(1, n):
+        for j in range(i):
             s = 0.0
             for d in range(dim):
                 diff = sites[i, d] - sites[j, d]
