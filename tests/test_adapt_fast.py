@@ -394,6 +394,43 @@ def test_choose_merges_twin():
         assert np.array_equal(got, want)
 
 
+def test_merge_rows_and_tracker_rows_twins():
+    """apply_merges and GreedyTracker.rebuild, compiled (vqe.adapt.compiled.site_rows), give
+    their numpy twins' arrays: pairs sharing rows or none, Q rows with ties and NaNs, rows
+    kept, moved, new."""
+    from vqe.adapt.integrate import GreedyTracker, apply_merges, apply_merges_reference
+    from vqe.adapt.siteset import SiteSet
+
+    rng = np.random.default_rng(14)
+    for trial in range(80):
+        s, dim, n_act = int(rng.integers(1, 40)), 1 + trial % 3, 1 + trial % 4
+        q = np.round(rng.random((s, n_act)) * 3) / 3  # ties
+        q[rng.random((s, n_act)) < 0.05] = np.nan
+        cur = SiteSet(rng.random((s, dim)), q, rng.integers(0, 4, s), rng.integers(0, 9, s),
+                      rng.integers(-1, s, s))
+        k = int(rng.integers(0, s // 2 + 1))
+        pairs = (rng.permutation(s)[: 2 * k].reshape(-1, 2) if trial % 4
+                 else rng.integers(0, s, (k, 2)))  # rows in two pairs, a row with itself
+        a = apply_merges(cur, pairs, 7)
+        b = apply_merges_reference(cur, pairs, 7)
+        for f in ("sites", "q", "origin", "stage", "keep"):
+            x, y = getattr(a, f), getattr(b, f)
+            assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), f
+        old = GreedyTracker(q, 3)
+        old.since = rng.integers(0, 100, s)
+        if trial % 2:
+            old.greedy = rng.integers(0, n_act, s)
+        fast, ref = GreedyTracker(q, 0), GreedyTracker(q, 0, fast=False)
+        for t in (fast, ref):
+            t.greedy, t.since = old.greedy.copy(), old.since.copy()
+            t.rebuild(a if trial % 3 else cur, 500)
+        assert np.array_equal(fast.greedy, ref.greedy)
+        assert np.array_equal(fast.greedy, np.argmax((a if trial % 3 else cur).q, axis=1))
+        assert fast.since.dtype == ref.since.dtype and np.array_equal(fast.since, ref.since)
+    with pytest.raises(IndexError):
+        apply_merges(cur, np.array([[0, s]]), 1)
+
+
 def test_block_grouping_equals_candidates_select_and_clears():
     """The compiled grouping step (candidates, min-distance selection, both clears) leaves the
     votes and returns the centroids of the sequence of BlockVotes / min_distance_select calls

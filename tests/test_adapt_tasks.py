@@ -183,8 +183,8 @@ def test_integration_on_cartpole_merges_delaunay_neighbours(monkeypatch):
     rounds = []
     apply = controller_module.apply_merges
 
-    def recorded(current, pairs, stage):
-        new = apply(current, pairs, stage)
+    def recorded(current, pairs, stage, **kw):
+        new = apply(current, pairs, stage, **kw)
         rounds.append((current, np.array(pairs), new))
         return new
 

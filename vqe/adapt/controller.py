@@ -354,7 +354,7 @@ class IntegrationController:
     def __init__(self, addition: AdditionController, q0: np.ndarray, turn0: int = 0,
                  probe_n: int = 4096, probe_seed: int = 0):
         self.add, self.cfg = addition, addition.cfg
-        self.tracker = GreedyTracker(q0, turn0)
+        self.tracker = GreedyTracker(q0, turn0, fast=addition.fast)
         self.probe = probe_points(addition.low, addition.high, probe_n, probe_seed)
         self.next_round = (turn0 // self.cfg.merge_every + 1) * self.cfg.merge_every
         self.rounds: list[tuple[int, int, float]] = []
@@ -445,7 +445,7 @@ class IntegrationController:
         if len(pairs) == 0:
             return None
         self.add.stage += 1
-        new = apply_merges(cur, pairs, self.add.stage)
+        new = apply_merges(cur, pairs, self.add.stage, fast=self.add.fast)
         self.rounds.append((int(turn), len(pairs), self._over_integration(cur, new)))
         self.add.remap_rows(new.old_to_new(len(cur)))
         self.tracker.rebuild(new, turn)

@@ -27,6 +27,7 @@ from vqe.result import ORIGIN_ADDED, ORIGIN_MERGED
 from .compiled import MAX_DIM
 from .compiled.merge_edges import choose_merges, simplex_edges
 from .compiled.merge_scans import nearest_sites
+from .compiled.site_rows import merge_rows, tracker_rows
 from .siteset import SiteSet
 
 
@@ -74,9 +75,12 @@ class GreedyTracker:
     seen (a chunk of at most ``merge_stable_turns / 10`` turns keeps that error small).
     """
 
-    def __init__(self, q: np.ndarray, turn: int):
+    def __init__(self, q: np.ndarray, turn: int, fast: bool = True):
         self.greedy = np.argmax(q, axis=1)
         self.since = np.full(q.shape[0], int(turn), np.int64)
+        # fast: rebuild by vqe.adapt.compiled.site_rows.tracker_rows (integers and argmax:
+        # exact), else by its twin rebuild_reference
+        self.fast = bool(fast)
 
     def update(self, q: np.ndarray, turn: int) -> None:
         g = np.argmax(q, axis=1)
@@ -89,6 +93,16 @@ class GreedyTracker:
 
     def rebuild(self, new: SiteSet, turn: int) -> None:
         """Follow a site-set change: kept rows keep their history, new rows start at ``turn``."""
+        if not self.fast:
+            self.rebuild_reference(new, turn)
+            return
+        self.greedy, self.since = tracker_rows(new.q, new.keep,
+                                               np.ascontiguousarray(self.greedy, np.int64),
+                                               np.ascontiguousarray(self.since, np.int64),
+                                               int(turn))
+
+    def rebuild_reference(self, new: SiteSet, turn: int) -> None:
+        """numpy twin of :meth:`rebuild` (of ``vqe.adapt.compiled.site_rows.tracker_rows``)."""
         greedy = np.argmax(new.q, axis=1)
         since = new.carry(self.since, fill=int(turn))
         kept = new.keep >= 0
@@ -148,11 +162,22 @@ def choose_merges_reference(sites, edges, greedy, ok, used, budget: int) -> np.n
     return np.asarray(out, np.int64).reshape(-1, 2)
 
 
-def apply_merges(current: SiteSet, pairs: np.ndarray, stage: int) -> SiteSet:
+def apply_merges(current: SiteSet, pairs: np.ndarray, stage: int, fast: bool = True) -> SiteSet:
     """The site set after merging each pair at its midpoint with the mean Q row.
 
     Unmerged rows keep their order; merged VQEs (origin ORIGIN_MERGED, ``stage``) follow.
+    fast: the arrays by ``vqe.adapt.compiled.site_rows.merge_rows`` (element-wise: exact in any
+    dimension), else by its twin :func:`apply_merges_reference`.
     """
+    pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
+    if not fast:
+        return apply_merges_reference(current, pairs, stage)
+    return SiteSet(*merge_rows(current.sites, current.q, current.origin, current.stage,
+                               np.ascontiguousarray(pairs), int(stage)))
+
+
+def apply_merges_reference(current: SiteSet, pairs: np.ndarray, stage: int) -> SiteSet:
+    """numpy twin of :func:`apply_merges` (of ``vqe.adapt.compiled.site_rows.merge_rows``)."""
     pairs = np.asarray(pairs, np.int64).reshape(-1, 2)
     gone = np.zeros(len(current), bool)
     gone[pairs.ravel()] = True

@@ -10,6 +10,8 @@ or per grouping step:
   merges;
 - :mod:`vqe.adapt.compiled.merge_edges`: the Delaunay edges of a merge round (from qhull's
   simplices) and the round's choice of pairs among them;
+- :mod:`vqe.adapt.compiled.site_rows`: the rows of the integration method's site-set changes
+  (the merged set, the greedy tracker's rows);
 - :mod:`vqe.adapt.compiled.chunk_loop`: ``drive``, the chunk loop of an adaptive trial.
 
 Each kernel has a plain-numpy twin in vqe.adapt (blocks, stv, lbg, integrate, runner) that
