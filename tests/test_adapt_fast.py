@@ -431,6 +431,40 @@ def test_merge_rows_and_tracker_rows_twins():
         apply_merges(cur, np.array([[0, s]]), 1)
 
 
+def test_appended_and_greedy_changes_twins():
+    """The compiled appended rows (vqe.adapt.compiled.site_rows.added_rows) are the twin's
+    concatenations, from empty sets and with none appended; the compiled count of changed
+    greedy actions (merge_scans.greedy_changes) is the twin's and a per-point brute force, on
+    ties and NaNs."""
+    from vqe.adapt.compiled.merge_scans import greedy_changes
+    from vqe.adapt.integrate import changed_share, greedy_changes_reference
+    from vqe.adapt.siteset import appended, appended_reference
+
+    rng = np.random.default_rng(15)
+    for trial in range(60):
+        s, k, dim, n_act = (int(rng.integers(0, 30)), int(rng.integers(0, 6)), 1 + trial % 3,
+                            1 + trial % 4)
+        args = (rng.random((s, dim)), rng.random((s, n_act)), rng.integers(0, 4, s),
+                rng.integers(0, 9, s), rng.integers(-1, 30, s), rng.random((k, dim)),
+                rng.random((k, n_act)), int(rng.integers(0, 9)))
+        a, b = appended(*args), appended_reference(*args)
+        for f in ("sites", "q", "origin", "stage", "keep"):
+            x, y = getattr(a, f), getattr(b, f)
+            assert x.dtype == y.dtype and np.array_equal(x, y), f
+        m0, m1, p = int(rng.integers(1, 30)), int(rng.integers(1, 30)), int(rng.integers(1, 500))
+        q0 = np.round(rng.random((m0, n_act)) * 2) / 2  # ties
+        q1 = np.round(rng.random((m1, n_act)) * 2) / 2
+        q0[rng.random((m0, n_act)) < 0.05] = np.nan
+        near0, near1 = rng.integers(0, m0, p), rng.integers(0, m1, p)
+        want = sum(int(np.argmax(q0[near0[i]]) != np.argmax(q1[near1[i]])) for i in range(p))
+        assert greedy_changes(q0, near0, q1, near1) == want
+        assert greedy_changes_reference(q0, near0, q1, near1) == want
+        share = changed_share(q0, near0, q1, near1)
+        assert share == changed_share(q0, near0, q1, near1, fast=False)
+        g0, g1 = np.argmax(q0, axis=1)[near0], np.argmax(q1, axis=1)[near1]
+        assert share == float(np.mean(g0 != g1))
+
+
 def test_block_grouping_equals_candidates_select_and_clears():
     """The compiled grouping step (candidates, min-distance selection, both clears) leaves the
     votes and returns the centroids of the sequence of BlockVotes / min_distance_select calls

@@ -33,7 +33,7 @@ from collections.abc import Callable
 import numpy as np
 
 from vqe.config import AdaptConfig
-from vqe.result import ORIGIN_ADDED, ORIGIN_TEMPORARY
+from vqe.result import ORIGIN_TEMPORARY
 
 from .blocks import (
     BlockVotes,
@@ -51,13 +51,14 @@ from .compiled.stv_pipe import StvPipe
 from .integrate import (
     GreedyTracker,
     apply_merges,
+    changed_share,
     delaunay_edges,
     merge_pairs,
     over_integration,
     probe_points,
 )
 from .lbg import lbg
-from .siteset import SiteSet
+from .siteset import SiteSet, appended
 from .stv import StvExtractor, Stvs
 
 GROUPINGS = ("blocks", "lbg")
@@ -336,11 +337,9 @@ class AdditionController:
         self._last_added = k
         self.stage += 1
         self.n_added += k
-        out = SiteSet(np.concatenate([sites, new_sites]), np.concatenate([q, self.fresh_q(k)]),
-                      np.concatenate([origin, np.full(k, ORIGIN_ADDED, np.int8)]),
-                      np.concatenate([stage, np.full(k, self.stage, np.int16)]),
-                      np.concatenate([keep, np.full(k, -1, np.int64)]))
-        if int(np.sum(out.origin != ORIGIN_TEMPORARY)) >= self.cfg.target:
+        out = appended(sites, q, origin, stage, keep, new_sites, self.fresh_q(k), self.stage,
+                       fast=self.fast)
+        if int(np.count_nonzero(out.origin != ORIGIN_TEMPORARY)) >= self.cfg.target:
             self.done = True
         return out
 
@@ -392,11 +391,7 @@ class IntegrationController:
         else:
             near1 = nearest_sites(self.probe, new.sites)
         self._probe_near = (new.sites, near1)
-        # each row's greedy action, then the probe's (the argmax of each probe point's row)
-        g0 = np.argmax(np.asarray(cur.q), axis=1)[near0]
-        g1 = np.argmax(new.q, axis=1)[near1]
-        # the mean of the bools: a count (exact) over the probe size, one division
-        return np.count_nonzero(g0 != g1) / g0.shape[0]
+        return changed_share(cur.q, near0, new.q, near1)
 
     def finished(self, n_sites: int) -> bool:
         """No later chunk can change the site set: addition has stopped for good and the

@@ -26,7 +26,7 @@ from vqe.result import ORIGIN_ADDED, ORIGIN_MERGED
 
 from .compiled import MAX_DIM
 from .compiled.merge_edges import choose_merges, simplex_edges
-from .compiled.merge_scans import nearest_sites
+from .compiled.merge_scans import greedy_changes, nearest_sites
 from .compiled.site_rows import merge_rows, tracker_rows
 from .siteset import SiteSet
 
@@ -226,3 +226,27 @@ def over_integration(before: SiteSet, after: SiteSet, probe: np.ndarray) -> floa
     g0 = greedy_at(probe, before.sites, before.q)
     g1 = greedy_at(probe, after.sites, after.q)
     return float(np.mean(g0 != g1))
+
+
+def changed_share(q0: np.ndarray, near0: np.ndarray, q1: np.ndarray, near1: np.ndarray,
+                  fast: bool = True) -> float:
+    """:func:`over_integration` given each probe point's nearest row before (``near0``, rows of
+    ``q0``) and after (``near1``, rows of ``q1``): the share of points whose greedy action
+    differs, an exact count over the point count (np.mean of the bools gives the same double).
+    fast: the count by ``vqe.adapt.compiled.merge_scans.greedy_changes``, else by its twin
+    :func:`greedy_changes_reference`."""
+    if fast:
+        count = greedy_changes(np.ascontiguousarray(q0, np.float64), near0,
+                               np.ascontiguousarray(q1, np.float64), near1)
+    else:
+        count = greedy_changes_reference(q0, near0, q1, near1)
+    return count / near0.shape[0]
+
+
+def greedy_changes_reference(q0, near0, q1, near1) -> int:
+    """numpy twin of ``vqe.adapt.compiled.merge_scans.greedy_changes``: how many points'
+    greedy action (argmax of Q row ``near0[i]`` of ``q0``, of row ``near1[i]`` of ``q1``)
+    differs."""
+    g0 = np.argmax(np.asarray(q0), axis=1)[near0]
+    g1 = np.argmax(np.asarray(q1), axis=1)[near1]
+    return int(np.count_nonzero(g0 != g1))

@@ -3,6 +3,7 @@
 A :class:`SiteSet` replaces the value store's sites, Q rows, origins and stages at once, between
 two kernel chunks. ``keep`` says where each new row came from, so the runner can carry per-row
 data it owns (visit counts) and the controller can rename rows it has carried.
+:func:`appended` is the set an addition makes: the rows kept, then the VQEs it added.
 """
 
 from __future__ import annotations
@@ -10,6 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from vqe.result import ORIGIN_ADDED
+
+from .compiled.site_rows import added_rows
 
 
 @dataclass
@@ -54,3 +59,30 @@ class SiteSet:
         out[kept] = per_row_old[self.keep[kept]]
         return out
 
+
+def appended(sites, q, origin, stage, keep, new_sites, new_q, new_stage: int,
+             fast: bool = True) -> SiteSet:
+    """The site set of rows ``sites``, ``q``, ``origin``, ``stage``, ``keep`` (as a SiteSet's)
+    with the VQEs ``new_sites`` (K, D) and their Q rows ``new_q`` (K, A) appended (origin
+    ORIGIN_ADDED, stage ``new_stage``, keep -1). fast: the arrays by
+    ``vqe.adapt.compiled.site_rows.added_rows`` (copies: exact), else by its twin
+    :func:`appended_reference`."""
+    if not fast:
+        return appended_reference(sites, q, origin, stage, keep, new_sites, new_q, new_stage)
+    return SiteSet(*added_rows(np.ascontiguousarray(sites, np.float64),
+                               np.ascontiguousarray(q, np.float64),
+                               np.ascontiguousarray(origin, np.int8),
+                               np.ascontiguousarray(stage, np.int16),
+                               np.ascontiguousarray(keep, np.int64),
+                               np.ascontiguousarray(new_sites, np.float64),
+                               np.ascontiguousarray(new_q, np.float64), int(new_stage)))
+
+
+def appended_reference(sites, q, origin, stage, keep, new_sites, new_q,
+                       new_stage: int) -> SiteSet:
+    """numpy twin of :func:`appended`."""
+    k = new_sites.shape[0]
+    return SiteSet(np.concatenate([sites, new_sites]), np.concatenate([q, new_q]),
+                   np.concatenate([origin, np.full(k, ORIGIN_ADDED, np.int8)]),
+                   np.concatenate([stage, np.full(k, new_stage, np.int16)]),
+                   np.concatenate([keep, np.full(k, -1, np.int64)]))

@@ -1,15 +1,18 @@
 """Nearest-site scans of the integration method's merges (thesis chapter 7, docs/model.md
-§6.8), compiled.
+§6.8), compiled, and the over-integration count read off them.
 
 :func:`nearest_sites` is the argmin of ``integrate.greedy_at_reference`` (vqe.adapt.integrate);
 :func:`nearest_after_merge` gives the same answers after a round of merges, searching only
-what the merges can have changed. Exactness: vqe.adapt.compiled.
+what the merges can have changed; :func:`greedy_changes` is
+``integrate.greedy_changes_reference``. Exactness: vqe.adapt.compiled.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from .site_rows import row_argmax
 
 
 @njit(cache=True)
@@ -91,3 +94,21 @@ def nearest_after_merge(points, near, old_to_new, sites, n_rest):
                 j = r
         out[i] = j
     return out
+
+
+@njit(cache=True)
+def greedy_changes(q0, near0, q1, near1):
+    """How many points' greedy action differs between two site sets: the argmax of Q row
+    ``near0[i]`` of ``q0`` against that of row ``near1[i]`` of ``q1`` (numpy's argmax: the
+    first maximum, or the first NaN). Each set's rows are reduced once, then the points read."""
+    g0 = np.empty(q0.shape[0], np.int64)
+    for r in range(q0.shape[0]):
+        g0[r] = row_argmax(q0, r)
+    g1 = np.empty(q1.shape[0], np.int64)
+    for r in range(q1.shape[0]):
+        g1[r] = row_argmax(q1, r)
+    count = 0
+    for i in range(near0.shape[0]):
+        if g0[near0[i]] != g1[near1[i]]:
+            count += 1
+    return count

@@ -1,12 +1,14 @@
-"""The rows of a site-set change of the integration method (thesis chapter 7, docs/model.md
-§6.8), compiled: the merged set's rows, and the greedy tracker's rows after any change.
+"""The rows of the adaptive methods' site-set changes (docs/model.md §6, §6.8), compiled: the
+set grown by added rows, the set after a merge round, and the greedy tracker's rows after any
+change.
 
-:func:`merge_rows` is ``vqe.adapt.integrate.apply_merges_reference`` (the arrays of the site
-set after a round's merges) and :func:`tracker_rows` is
+:func:`added_rows` is ``vqe.adapt.siteset.appended_reference`` (the arrays of a set with VQEs
+appended), :func:`merge_rows` is ``vqe.adapt.integrate.apply_merges_reference`` (the arrays of
+the site set after a round's merges) and :func:`tracker_rows` is
 ``vqe.adapt.integrate.GreedyTracker.rebuild_reference`` (each new row's greedy action and the
 turn since which it has held). One pass each in place of a dozen small numpy calls between two
-chunks. Exactness: vqe.adapt.compiled (a midpoint is ``0.5 * (a + b)``, the twin's operations;
-the greedy action is numpy's argmax: the first maximum, or the first NaN).
+chunks. Exactness: vqe.adapt.compiled (rows are copied; a midpoint is ``0.5 * (a + b)``, the
+twin's operations; the greedy action is numpy's argmax: the first maximum, or the first NaN).
 """
 
 from __future__ import annotations
@@ -14,7 +16,35 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from vqe.result import ORIGIN_MERGED
+from vqe.result import ORIGIN_ADDED, ORIGIN_MERGED
+
+
+@njit(cache=True)
+def added_rows(sites, q, origin, stage, keep, new_sites, new_q, new_stage):
+    """(sites, q, origin, stage, keep) of a set of S rows with K rows appended: the S rows as
+    given, then ``new_sites`` (K, D) with ``new_q`` (K, A), origin ORIGIN_ADDED, stage
+    ``new_stage``, keep -1. sites: (S, D) float64; q: (S, A) float64; origin: (S,) int8; stage:
+    (S,) int16; keep: (S,) int64."""
+    n, dim = sites.shape
+    k = new_sites.shape[0]
+    n_act = q.shape[1]
+    m = n + k
+    out_sites = np.empty((m, dim))
+    out_q = np.empty((m, n_act))
+    out_origin = np.empty(m, np.int8)
+    out_stage = np.empty(m, np.int16)
+    out_keep = np.empty(m, np.int64)
+    out_sites[:n] = sites
+    out_sites[n:] = new_sites
+    out_q[:n] = q
+    out_q[n:] = new_q
+    out_origin[:n] = origin
+    out_origin[n:] = ORIGIN_ADDED
+    out_stage[:n] = stage
+    out_stage[n:] = new_stage
+    out_keep[:n] = keep
+    out_keep[n:] = -1
+    return out_sites, out_q, out_origin, out_stage, out_keep
 
 
 @njit(cache=True)
@@ -75,23 +105,31 @@ def tracker_rows(q, keep, greedy, since, turn):
     (argmax of its Q row in ``q`` (S, A): the first maximum, a NaN counting as one); a row that
     continues row ``keep[i]`` >= 0 of the old set with that row's greedy action keeps its
     ``since``, every other row (new, or its action changed) starts at ``turn``."""
-    n, n_act = q.shape
+    n = q.shape[0]
     out_greedy = np.empty(n, np.int64)
     out_since = np.empty(n, np.int64)
     for i in range(n):
-        g = 0
-        best = q[i, 0]
-        if best == best:
-            for a in range(1, n_act):
-                v = q[i, a]
-                if v > best or v != v:
-                    best = v
-                    g = a
-                    if v != v:
-                        break
+        g = row_argmax(q, i)
         out_greedy[i] = g
         k = keep[i]
         if k >= greedy.shape[0] or k >= since.shape[0]:
             raise IndexError("tracker_rows: keep names no old row")
         out_since[i] = since[k] if k >= 0 and greedy[k] == g else turn
     return out_greedy, out_since
+
+
+@njit(cache=True, inline="always")
+def row_argmax(q, i):
+    """numpy's ``np.argmax(q[i])`` for a float row: the first maximum, or the first NaN."""
+    g = 0
+    best = q[i, 0]
+    if best != best:
+        return 0
+    for a in range(1, q.shape[1]):
+        v = q[i, a]
+        if v != v:
+            return a
+        if v > best:
+            best = v
+            g = a
+    return g
