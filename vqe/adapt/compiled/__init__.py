@@ -10,12 +10,12 @@ or per grouping step:
   merges;
 - :mod:`vqe.adapt.compiled.merge_edges`: the Delaunay edges of a merge round (from qhull's
   simplices) and the round's choice of pairs among them;
-- :mod:`vqe.adapt.compiled.site_rows`: the rows of the integration method's site-set changes
-  (the merged set, the greedy tracker's rows);
+- :mod:`vqe.adapt.compiled.site_rows`: the rows of the adaptive methods' site-set changes (the
+  grown set, the merged set, the greedy tracker's rows);
 - :mod:`vqe.adapt.compiled.chunk_loop`: ``drive``, the chunk loop of an adaptive trial.
 
-Each kernel has a plain-numpy twin in vqe.adapt (blocks, stv, lbg, integrate, runner) that
-stays the reference: the tests hold the pairs to the same bytes (tests/test_adapt_fast.py).
+Each kernel has a plain-numpy twin in vqe.adapt (blocks, stv, lbg, integrate, siteset, runner)
+that stays the reference: the tests hold the pairs to the same bytes (tests/test_adapt_fast.py).
 
 Exactness: every distance is summed over dimensions in increasing order, one term at a time,
 and every accumulation runs in input order, as numpy does for the twins' reductions over at
