@@ -178,6 +178,8 @@ def test_nearest_and_min_distance_twins():
         assert np.array_equal(greedy_at(pts, sites, q), greedy_at_reference(pts, sites, q))
         assert min_pairwise_distance(sites, True) == min_pairwise_distance(sites, False)
         assert min_pairwise_distance(sites[:1], True) == np.inf
+        spread = rng.random((int(rng.integers(2, 90)), dim))  # no duplicates: a minimum > 0
+        assert min_pairwise_distance(spread, True) == min_pairwise_distance(spread, False) > 0
 
 
 def _cfg(env, store, episodes, turns, **adapt):
@@ -368,6 +370,131 @@ def test_delaunay_edges_are_the_unique_sorted_rows():
         want = np.unique(np.sort(pairs, axis=1), axis=0).astype(np.int64)
         got = delaunay_edges(sites)
         assert got.dtype == want.dtype and np.array_equal(got, want)
+        assert np.array_equal(delaunay_edges(sites, fast=False), want)
+
+
+def test_simplex_edges_twin_and_brute_force():
+    """The compiled edges of any vertex rows (qhull's int32, repeated pairs, unused
+    vertices, K = 2..4) are the twin's and the brute-force set of pairs, sorted."""
+    from vqe.adapt.compiled.merge_edges import simplex_edges
+    from vqe.adapt.integrate import simplex_edges_reference
+
+    rng = np.random.default_rng(11)
+    for trial in range(60):
+        k = 2 + trial % 3
+        n = int(rng.integers(k, 40))
+        simp = np.array([rng.choice(n, k, replace=False)
+                         for _ in range(int(rng.integers(0, 50)))]).reshape(-1, k)
+        simp = simp.astype(np.int32 if trial % 2 else np.int64)
+        got = simplex_edges(simp, n)
+        want = (simplex_edges_reference(simp, n) if len(simp)
+                else np.zeros((0, 2), np.int64))
+        brute = sorted({(min(a, b), max(a, b)) for row in simp.tolist()
+                        for x, a in enumerate(row) for b in row[x + 1:]})
+        assert got.dtype == np.int64 and got.shape == (len(brute), 2)
+        assert got.tolist() == [list(p) for p in brute]
+        if len(simp):
+            assert np.array_equal(got, want)
+
+
+def test_choose_merges_twin():
+    """The compiled choice of a round's pairs is the twin's: tied lengths (sites on a grid),
+    edges sorted or not, repeated, rows used already, any budget."""
+    from vqe.adapt.compiled.merge_edges import choose_merges
+    from vqe.adapt.integrate import choose_merges_reference, delaunay_edges
+
+    rng = np.random.default_rng(12)
+    for trial in range(120):
+        s, dim = int(rng.integers(2, 60)), 1 + trial % 3
+        sites = np.round(rng.random((s, dim)) * 6) / 6
+        if trial % 3 == 0 and dim == 2 and s > 3:
+            edges = delaunay_edges(sites + rng.random((s, 2)) * 1e-6)
+        else:
+            edges = rng.integers(0, s, (int(rng.integers(0, 3 * s)), 2))
+            if trial % 2:
+                edges = np.unique(np.sort(edges, axis=1), axis=0)
+        greedy = rng.integers(0, 2, s)
+        ok = rng.random(s) < 0.8
+        used = rng.random(s) < 0.1
+        budget = int(rng.integers(0, s))
+        before = used.copy()
+        got = choose_merges(sites, np.ascontiguousarray(edges, np.int64), greedy, ok, used,
+                            budget)
+        want = choose_merges_reference(sites, edges, greedy, ok, used, budget)
+        assert np.array_equal(used, before)
+        assert got.dtype == want.dtype and got.shape == want.shape
+        assert np.array_equal(got, want)
+
+
+def test_merge_rows_and_tracker_rows_twins():
+    """apply_merges and GreedyTracker.rebuild, compiled (vqe.adapt.compiled.site_rows), give
+    their numpy twins' arrays: pairs sharing rows or none, Q rows with ties and NaNs, rows
+    kept, moved, new."""
+    from vqe.adapt.integrate import GreedyTracker, apply_merges, apply_merges_reference
+    from vqe.adapt.siteset import SiteSet
+
+    rng = np.random.default_rng(14)
+    for trial in range(80):
+        s, dim, n_act = int(rng.integers(1, 40)), 1 + trial % 3, 1 + trial % 4
+        q = np.round(rng.random((s, n_act)) * 3) / 3  # ties
+        q[rng.random((s, n_act)) < 0.05] = np.nan
+        cur = SiteSet(rng.random((s, dim)), q, rng.integers(0, 4, s), rng.integers(0, 9, s),
+                      rng.integers(-1, s, s))
+        k = int(rng.integers(0, s // 2 + 1))
+        pairs = (rng.permutation(s)[: 2 * k].reshape(-1, 2) if trial % 4
+                 else rng.integers(0, s, (k, 2)))  # rows in two pairs, a row with itself
+        a = apply_merges(cur, pairs, 7)
+        b = apply_merges_reference(cur, pairs, 7)
+        for f in ("sites", "q", "origin", "stage", "keep"):
+            x, y = getattr(a, f), getattr(b, f)
+            assert x.dtype == y.dtype and np.array_equal(x, y, equal_nan=True), f
+        old = GreedyTracker(q, 3)
+        old.since = rng.integers(0, 100, s)
+        if trial % 2:
+            old.greedy = rng.integers(0, n_act, s)
+        fast, ref = GreedyTracker(q, 0), GreedyTracker(q, 0, fast=False)
+        for t in (fast, ref):
+            t.greedy, t.since = old.greedy.copy(), old.since.copy()
+            t.rebuild(a if trial % 3 else cur, 500)
+        assert np.array_equal(fast.greedy, ref.greedy)
+        assert np.array_equal(fast.greedy, np.argmax((a if trial % 3 else cur).q, axis=1))
+        assert fast.since.dtype == ref.since.dtype and np.array_equal(fast.since, ref.since)
+    with pytest.raises(IndexError):
+        apply_merges(cur, np.array([[0, s]]), 1)
+
+
+def test_appended_and_greedy_changes_twins():
+    """The compiled appended rows (vqe.adapt.compiled.site_rows.added_rows) are the twin's
+    concatenations, from empty sets and with none appended; the compiled count of changed
+    greedy actions (merge_scans.greedy_changes) is the twin's and a per-point brute force, on
+    ties and NaNs."""
+    from vqe.adapt.compiled.merge_scans import greedy_changes
+    from vqe.adapt.integrate import changed_share, greedy_changes_reference
+    from vqe.adapt.siteset import appended, appended_reference
+
+    rng = np.random.default_rng(15)
+    for trial in range(60):
+        s, k, dim, n_act = (int(rng.integers(0, 30)), int(rng.integers(0, 6)), 1 + trial % 3,
+                            1 + trial % 4)
+        args = (rng.random((s, dim)), rng.random((s, n_act)), rng.integers(0, 4, s),
+                rng.integers(0, 9, s), rng.integers(-1, 30, s), rng.random((k, dim)),
+                rng.random((k, n_act)), int(rng.integers(0, 9)))
+        a, b = appended(*args), appended_reference(*args)
+        for f in ("sites", "q", "origin", "stage", "keep"):
+            x, y = getattr(a, f), getattr(b, f)
+            assert x.dtype == y.dtype and np.array_equal(x, y), f
+        m0, m1, p = int(rng.integers(1, 30)), int(rng.integers(1, 30)), int(rng.integers(1, 500))
+        q0 = np.round(rng.random((m0, n_act)) * 2) / 2  # ties
+        q1 = np.round(rng.random((m1, n_act)) * 2) / 2
+        q0[rng.random((m0, n_act)) < 0.05] = np.nan
+        near0, near1 = rng.integers(0, m0, p), rng.integers(0, m1, p)
+        want = sum(int(np.argmax(q0[near0[i]]) != np.argmax(q1[near1[i]])) for i in range(p))
+        assert greedy_changes(q0, near0, q1, near1) == want
+        assert greedy_changes_reference(q0, near0, q1, near1) == want
+        share = changed_share(q0, near0, q1, near1)
+        assert share == changed_share(q0, near0, q1, near1, fast=False)
+        g0, g1 = np.argmax(q0, axis=1)[near0], np.argmax(q1, axis=1)[near1]
+        assert share == float(np.mean(g0 != g1))
 
 
 def test_block_grouping_equals_candidates_select_and_clears():

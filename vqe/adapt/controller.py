@@ -33,7 +33,7 @@ from collections.abc import Callable
 import numpy as np
 
 from vqe.config import AdaptConfig
-from vqe.result import ORIGIN_ADDED, ORIGIN_TEMPORARY
+from vqe.result import ORIGIN_TEMPORARY
 
 from .blocks import (
     BlockVotes,
@@ -51,13 +51,14 @@ from .compiled.stv_pipe import StvPipe
 from .integrate import (
     GreedyTracker,
     apply_merges,
+    changed_share,
     delaunay_edges,
     merge_pairs,
     over_integration,
     probe_points,
 )
 from .lbg import lbg
-from .siteset import SiteSet
+from .siteset import SiteSet, appended
 from .stv import StvExtractor, Stvs
 
 GROUPINGS = ("blocks", "lbg")
@@ -336,11 +337,9 @@ class AdditionController:
         self._last_added = k
         self.stage += 1
         self.n_added += k
-        out = SiteSet(np.concatenate([sites, new_sites]), np.concatenate([q, self.fresh_q(k)]),
-                      np.concatenate([origin, np.full(k, ORIGIN_ADDED, np.int8)]),
-                      np.concatenate([stage, np.full(k, self.stage, np.int16)]),
-                      np.concatenate([keep, np.full(k, -1, np.int64)]))
-        if int(np.sum(out.origin != ORIGIN_TEMPORARY)) >= self.cfg.target:
+        out = appended(sites, q, origin, stage, keep, new_sites, self.fresh_q(k), self.stage,
+                       fast=self.fast)
+        if int(np.count_nonzero(out.origin != ORIGIN_TEMPORARY)) >= self.cfg.target:
             self.done = True
         return out
 
@@ -354,7 +353,7 @@ class IntegrationController:
     def __init__(self, addition: AdditionController, q0: np.ndarray, turn0: int = 0,
                  probe_n: int = 4096, probe_seed: int = 0):
         self.add, self.cfg = addition, addition.cfg
-        self.tracker = GreedyTracker(q0, turn0)
+        self.tracker = GreedyTracker(q0, turn0, fast=addition.fast)
         self.probe = probe_points(addition.low, addition.high, probe_n, probe_seed)
         self.next_round = (turn0 // self.cfg.merge_every + 1) * self.cfg.merge_every
         self.rounds: list[tuple[int, int, float]] = []
@@ -392,9 +391,7 @@ class IntegrationController:
         else:
             near1 = nearest_sites(self.probe, new.sites)
         self._probe_near = (new.sites, near1)
-        g0 = np.argmax(np.asarray(cur.q)[near0], axis=1)
-        g1 = np.argmax(new.q[near1], axis=1)
-        return float(np.mean(g0 != g1))
+        return changed_share(cur.q, near0, new.q, near1)
 
     def finished(self, n_sites: int) -> bool:
         """No later chunk can change the site set: addition has stopped for good and the
@@ -439,11 +436,11 @@ class IntegrationController:
         pairs = merge_pairs(cur.sites, cur.q, cur.origin,
                             self.tracker.stable(turn, self.cfg.merge_stable_turns),
                             self.add.n_added, self.cfg.merge_min_added, self.cfg.merge_target,
-                            edges=self._edges(cur.sites))
+                            edges=self._edges(cur.sites), fast=self.add.fast)
         if len(pairs) == 0:
             return None
         self.add.stage += 1
-        new = apply_merges(cur, pairs, self.add.stage)
+        new = apply_merges(cur, pairs, self.add.stage, fast=self.add.fast)
         self.rounds.append((int(turn), len(pairs), self._over_integration(cur, new)))
         self.add.remap_rows(new.old_to_new(len(cur)))
         self.tracker.rebuild(new, turn)
