@@ -25,15 +25,9 @@ def added_rows(sites, q, origin, stage, keep, new_sites, new_q, new_stage):
     given, then ``new_sites`` (K, D) with ``new_q`` (K, A), origin ORIGIN_ADDED, stage
     ``new_stage``, keep -1. sites: (S, D) float64; q: (S, A) float64; origin: (S,) int8; stage:
     (S,) int16; keep: (S,) int64."""
-    n, dim = sites.shape
-    k = new_sites.shape[0]
-    n_act = q.shape[1]
-    m = n + k
-    out_sites = np.empty((m, dim))
-    out_q = np.empty((m, n_act))
-    out_origin = np.empty(m, np.int8)
-    out_stage = np.empty(m, np.int16)
-    out_keep = np.empty(m, np.int64)
+    n = sites.shape[0]
+    out_sites, out_q, out_origin, out_stage, out_keep = _empty_rows(n + new_sites.shape[0],
+                                                                    sites, q)
     out_sites[:n] = sites
     out_sites[n:] = new_sites
     out_q[:n] = q
@@ -45,6 +39,14 @@ def added_rows(sites, q, origin, stage, keep, new_sites, new_q, new_stage):
     out_keep[:n] = keep
     out_keep[n:] = -1
     return out_sites, out_q, out_origin, out_stage, out_keep
+
+
+@njit(cache=True, inline="always")
+def _empty_rows(m, sites, q):
+    """Uninitialised (sites, q, origin, stage, keep) arrays of m rows, shaped and typed as a
+    SiteSet's (sites' D columns, q's A)."""
+    return (np.empty((m, sites.shape[1])), np.empty((m, q.shape[1])), np.empty(m, np.int8),
+            np.empty(m, np.int16), np.empty(m, np.int64))
 
 
 @njit(cache=True)
@@ -68,12 +70,7 @@ def merge_rows(sites, q, origin, stage, pairs, new_stage):
     for i in range(n):
         if not gone[i]:
             rest += 1
-    m = rest + k
-    out_sites = np.empty((m, dim))
-    out_q = np.empty((m, n_act))
-    out_origin = np.empty(m, np.int8)
-    out_stage = np.empty(m, np.int16)
-    keep = np.empty(m, np.int64)
+    out_sites, out_q, out_origin, out_stage, keep = _empty_rows(rest + k, sites, q)
     r = 0
     for i in range(n):
         if gone[i]:
