@@ -29,6 +29,7 @@ from vqe.kernels.rng import fill_uniform
 from vqe.kernels.turns import Trace
 from vqe.seeding import stream_seed
 from vqe.stores import n_states, sites_store
+from vqe.stores.edited_grid import EditedGrid
 from vqe.worlds.spec import BUGPOS
 
 from .compiled.chunk_loop import R_ROOM, R_TURNS, drive, empty_tracker
@@ -80,11 +81,14 @@ class AdaptiveRun:
                            np.zeros(self.chunk, np.int64))
         self._q_init, self._lo, self._hi, self._n_actions = q_init, w.obs_low, w.obs_high, \
             n_actions
+        # its stores' grid: one for every site set, each listed from the last
+        self._grid = EditedGrid(w.obs_low, w.obs_high, a.target)
         self.per_episode: list[tuple[int, int, float, int]] = []
 
     def _store(self, new: SiteSet, old):
         st = sites_store(new.sites, self._n_actions, self._lo, self._hi, self._q_init,
-                         origin=new.origin, stage=new.stage)
+                         origin=new.origin, stage=new.stage,
+                         lists=self._grid.lists(new.sites, new.keep))
         st.q[:] = new.q
         st.visits[:] = new.carry(old.visits[: n_states(old)])
         return st

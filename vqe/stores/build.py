@@ -58,15 +58,18 @@ def qblock_store(n: int, lo, hi, n_actions: int, q_init: float,
 def sites_store(sites: np.ndarray, n_actions: int, lo, hi, q_init: float = 0.0,
                 cell: float | None = None, max_buckets: int = MAX_BUCKETS,
                 with_q: bool = True, origin: int | np.ndarray = ORIGIN_ARRANGED,
-                stage: np.ndarray | None = None) -> StoreArrays:
+                stage: np.ndarray | None = None, lists=None) -> StoreArrays:
     """A fixed VQE set with its candidate grid over [lo, hi] and every site. Q rows are left
-    at zero: the trial fills them (``fill_uniform``) so that the draw order is the trial's."""
+    at zero: the trial fills them (``fill_uniform``) so that the draw order is the trial's.
+    lists: the grid and its lists, (GridSpec, cstart, cand), when the caller has them
+    (``vqe.stores.edited_grid.EditedGrid``); cell and max_buckets are then unused."""
     sites = np.ascontiguousarray(sites, dtype=np.float64)
     count, dim = sites.shape
     # the default grid of a small set in two compiled calls (vqe.stores.index.spaced_grid:
     # the adaptive stores rebuild theirs at every stage), else step by step
-    built = spaced_grid(sites, lo, hi, max_buckets) if (
-        cell is None and 0 < count and dim <= GRID_MAX_DIM) else None
+    built = lists
+    if built is None and cell is None and 0 < count and dim <= GRID_MAX_DIM:
+        built = spaced_grid(sites, lo, hi, max_buckets)
     if built is None:
         glo, ghi = bounding_box(sites, lo, hi)
         if cell is None:

@@ -242,47 +242,88 @@ def _bucket_box(b, glo, gh, gdims, gstride, blo, bhi):
 @njit(cache=True)
 def _scan_nearest(sites, glo, gh, gdims, gstride, tie):
     """Per bucket, the site nearest its centre (lowest index), or -1 when another site is
-    within a relative ``tie`` of it (the caller asks the k-d tree, as the reference does).
+    within a relative ``tie`` of it (the caller asks the k-d tree, as the reference does):
+    :func:`nearest_or_tied` of :func:`centre_distances`."""
+    bi, best, _, second = centre_distances(sites, glo, gh, gdims, gstride)
+    return nearest_or_tied(bi, best, second, tie)
 
-    Sites are swept in order of their first coordinate outward from the centre's, until that
-    coordinate's squared gap alone (a lower bound of the distance sum) exceeds the second
-    smallest distance so far: no site beyond can change the nearest two."""
+
+@njit(cache=True)
+def nearest_or_tied(bi, best, second, tie):
+    """Per bucket, its nearest site ``bi`` unless the second distance is within a relative
+    ``tie`` of the best (squared distances), else -1."""
+    out = np.empty(bi.shape[0], np.int64)
+    for b in range(bi.shape[0]):
+        out[b] = bi[b] if second[b] > best[b] * (1.0 + tie) else -1
+    return out
+
+
+@njit(cache=True)
+def centre_distances(sites, glo, gh, gdims, gstride):
+    """Per bucket, the smallest two squared distances from its centre to a site, best and
+    second, and sites bi and si at them (-1 where there is none): exact whatever order the
+    sites are met in (the same sums), so that they decide the nearest site and its ties
+    (:func:`nearest_or_tied`). Returns (bi, best, si, second), see :func:`swept_centre`."""
     n, dim = sites.shape
     nb = 1
     for d in range(dim):
         nb *= gdims[d]
-    out = np.empty(nb, np.int64)
+    bi, si = np.empty(nb, np.int64), np.empty(nb, np.int64)
+    best, second = np.empty(nb), np.empty(nb)
     order = np.argsort(sites[:, 0], kind="mergesort")
     xs = sites[order, 0]
-    blo, bhi, c = np.empty(dim), np.empty(dim), np.empty(dim)
+    c = np.empty(dim)
     for b in range(nb):
-        _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
-        for d in range(dim):
-            c[d] = blo[d] + 0.5 * gh[d]
-        best = np.inf
-        second = np.inf
-        bi = -1
-        start = np.searchsorted(xs, c[0])
-        for side in range(2):
-            r = start if side == 0 else start - 1
-            while 0 <= r < n:
-                j = order[r]
-                diff = c[0] - sites[j, 0]
-                s = diff * diff
-                if s > second:
-                    break
-                for d in range(1, dim):
-                    diff = c[d] - sites[j, d]
-                    s += diff * diff
-                if s < best:
-                    second = best
-                    best = s
-                    bi = j
-                elif s < second:
-                    second = s
-                r = r + 1 if side == 0 else r - 1
-        out[b] = bi if second > best * (1.0 + tie) else -1
-    return out
+        bucket_centre(b, glo, gh, gdims, gstride, c)
+        bi[b], best[b], si[b], second[b] = swept_centre(sites, order, xs, c)
+    return bi, best, si, second
+
+
+@njit(cache=True, inline="always")
+def bucket_centre(b, glo, gh, gdims, gstride, c):
+    """The centre of bucket b into c: its box's lower corner (:func:`_bucket_box`) + gh / 2."""
+    for d in range(glo.shape[0]):
+        c[d] = (glo[d] + float((b // gstride[d]) % gdims[d]) * gh[d]) + 0.5 * gh[d]
+
+
+@njit(cache=True, inline="always")
+def swept_centre(sites, order, xs, c):
+    """(bi, best, si, second) of the point c (:func:`centre_distances`): the sites swept in
+    order of their first coordinate (``order``; ``xs`` those coordinates) outward from c's,
+    until that coordinate's squared gap alone (a lower bound of the distance sum) exceeds the
+    second smallest distance so far: no site beyond can change the nearest two."""
+    n, dim = sites.shape
+    best = np.inf
+    second = np.inf
+    bi = -1
+    si = -1
+    start = np.searchsorted(xs, c[0])
+    for side in range(2):
+        r = start if side == 0 else start - 1
+        while 0 <= r < n:
+            j = order[r]
+            diff = c[0] - sites[j, 0]
+            s = diff * diff
+            if s > second:
+                break
+            for d in range(1, dim):
+                diff = c[d] - sites[j, d]
+                s += diff * diff
+            best, bi, second, si = take_in(s, j, best, bi, second, si)
+            r = r + 1 if side == 0 else r - 1
+    return bi, best, si, second
+
+
+@njit(cache=True, inline="always")
+def take_in(s, j, best, bi, second, si):
+    """The two smallest squared distances (best at site bi, second at si) with site j's s
+    taken in: (best, bi, second, si). A tie with best goes to second (the first site met at
+    the smallest stays bi)."""
+    if s < best:
+        return s, j, best, bi
+    if s < second:
+        return best, bi, s, j
+    return best, bi, second, si
 
 
 @njit(cache=True, inline="always")
@@ -348,36 +389,45 @@ def _scan_lists(sites, glo, gh, gdims, gstride, nearest):
     m = 0
     for b in range(nb):
         _bucket_box(b, glo, gh, gdims, gstride, blo, bhi)
-        start = np.searchsorted(xs, blo[0])
-        m0 = m
-        c, cf = nearest[b], c_far[b]
-        ub, blo0, bhi0 = bound[b], blo[0], bhi[0]
-        blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
-        for side in range(2):
-            r = start if side == 0 else start - 1
-            while 0 <= r < n:
-                i = order[r]
-                t = max(max(blo0 - sites[i, 0], sites[i, 0] - bhi0), 0.0)
-                s = t * t
-                if s > ub:
-                    break
-                if dim == 2:  # the models' case, written out
-                    t = max(max(blo1 - sites[i, 1], sites[i, 1] - bhi1), 0.0)
-                    s += t * t
-                else:
-                    for d in range(1, dim):
-                        t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
-                        s += t * t
-                if s <= ub and not _dominated(sites, i, c, blo, bhi, cf):
-                    k = m  # insertion: the bucket's list in increasing order
-                    while k > m0 and cand[k - 1] > i:
-                        cand[k] = cand[k - 1]
-                        k -= 1
-                    cand[k] = i
-                    m += 1
-                r = r + 1 if side == 0 else r - 1
+        m = swept_list(sites, order, xs, nearest[b], c_far[b], bound[b], blo, bhi, cand, m)
         cstart[b + 1] = m
     return cstart, cand[:m].copy()
+
+
+@njit(cache=True, inline="always")
+def swept_list(sites, order, xs, c, cf, ub, blo, bhi, cand, m):
+    """:func:`_scan_lists`'s list of one bucket (box [blo, bhi], centre site c with its c_far
+    cf and bound ub; ``order`` the sites by first coordinate, ``xs`` those coordinates),
+    written at cand[m:] in increasing order; returns its end."""
+    n, dim = sites.shape
+    start = np.searchsorted(xs, blo[0])
+    m0 = m
+    blo0, bhi0 = blo[0], bhi[0]
+    blo1, bhi1 = (blo[1], bhi[1]) if dim > 1 else (0.0, 0.0)
+    for side in range(2):
+        r = start if side == 0 else start - 1
+        while 0 <= r < n:
+            i = order[r]
+            t = max(max(blo0 - sites[i, 0], sites[i, 0] - bhi0), 0.0)
+            s = t * t
+            if s > ub:
+                break
+            if dim == 2:  # the models' case, written out
+                t = max(max(blo1 - sites[i, 1], sites[i, 1] - bhi1), 0.0)
+                s += t * t
+            else:
+                for d in range(1, dim):
+                    t = max(max(blo[d] - sites[i, d], sites[i, d] - bhi[d]), 0.0)
+                    s += t * t
+            if s <= ub and not _dominated(sites, i, c, blo, bhi, cf):
+                k = m  # insertion: the bucket's list in increasing order
+                while k > m0 and cand[k - 1] > i:
+                    cand[k] = cand[k - 1]
+                    k -= 1
+                cand[k] = i
+                m += 1
+            r = r + 1 if side == 0 else r - 1
+    return m
 
 
 @njit(cache=True)
