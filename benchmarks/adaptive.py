@@ -20,7 +20,8 @@ ratio >= 0.5. The Model I reference, a lattice, takes the turn loop's polar shor
 (``vqe.kernels.polar``); the adaptive trial's traced turns cannot (the trace needs the
 observation), and its ratio fell from about 0.58 to 0.33 when the shortcut came (e500c28);
 once its set stops changing, its untraced turns take the polar sites table
-(``vqe.kernels.polar_sites``).
+(``vqe.kernels.polar_sites``), and with the work between chunks compiled and one candidate
+grid for all its sets (``vqe.stores.edited_grid``) ``make bench`` measured 0.522 (29ab897).
 Timings are noisy on a shared machine: compare ratios from one call, not rates across calls.
 
 ``python -m benchmarks.adaptive [--episodes 10] [--turns 100000] [--repeats 3] [--clock
